@@ -1,0 +1,1 @@
+//! finken-sim (in progress).
