@@ -32,6 +32,7 @@
 #[cfg(any(feature = "std", test))]
 extern crate std;
 
+pub mod attitude;
 pub mod battery;
 pub mod discrete;
 pub mod flight_plan;
