@@ -50,10 +50,15 @@ pub struct Quat {
 
 impl Quat {
     /// No rotation.
-    pub const IDENTITY: Quat = Quat { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
+    pub const IDENTITY: Quat = Quat {
+        w: 1.0,
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
 
-    /// The product `self * o`.
-    pub fn mul(self, o: Quat) -> Quat {
+    /// The Hamilton product `self * o`.
+    pub fn compose(self, o: Quat) -> Quat {
         Quat {
             w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
             x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
@@ -64,7 +69,12 @@ impl Quat {
 
     /// The inverse of a unit quaternion.
     pub fn conj(self) -> Quat {
-        Quat { w: self.w, x: -self.x, y: -self.y, z: -self.z }
+        Quat {
+            w: self.w,
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
     }
 
     /// Normalised; a degenerate or non-finite quaternion becomes the identity.
@@ -73,12 +83,26 @@ impl Quat {
         if !(n.is_finite() && n > 1e-6) {
             return Quat::IDENTITY;
         }
-        Quat { w: self.w / n, x: self.x / n, y: self.y / n, z: self.z / n }
+        Quat {
+            w: self.w / n,
+            x: self.x / n,
+            y: self.y / n,
+            z: self.z / n,
+        }
     }
 
     /// The same rotation with a non-negative scalar part (the shorter way round).
     pub fn shortest(self) -> Quat {
-        if self.w < 0.0 { Quat { w: -self.w, x: -self.x, y: -self.y, z: -self.z } } else { self }
+        if self.w < 0.0 {
+            Quat {
+                w: -self.w,
+                x: -self.x,
+                y: -self.y,
+                z: -self.z,
+            }
+        } else {
+            self
+        }
     }
 
     /// From Euler angles (roll, pitch, yaw; ZYX order as Paparazzi).
@@ -97,19 +121,36 @@ impl Quat {
     /// Euler angles (roll, pitch, yaw; ZYX).
     pub fn to_euler(self) -> [f32; 3] {
         let q = self;
-        let roll = libm::atan2f(2.0 * (q.w * q.x + q.y * q.z), 1.0 - 2.0 * (q.x * q.x + q.y * q.y));
+        let roll = libm::atan2f(
+            2.0 * (q.w * q.x + q.y * q.z),
+            1.0 - 2.0 * (q.x * q.x + q.y * q.y),
+        );
         let sp = clamp_nan(2.0 * (q.w * q.y - q.z * q.x), -1.0, 1.0, 0.0);
         let pitch = libm::asinf(sp);
-        let yaw = libm::atan2f(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+        let yaw = libm::atan2f(
+            2.0 * (q.w * q.z + q.x * q.y),
+            1.0 - 2.0 * (q.y * q.y + q.z * q.z),
+        );
         [roll, pitch, yaw]
     }
 
     /// Integrates the body rate `omega` (rad/s) over `dt`.
     pub fn integrate(self, omega: [f32; 3], dt: f32) -> Quat {
         let [p, q, r] = omega;
-        let dq = Quat { w: 0.0, x: p * dt / 2.0, y: q * dt / 2.0, z: r * dt / 2.0 };
-        let d = self.mul(dq);
-        Quat { w: self.w + d.w, x: self.x + d.x, y: self.y + d.y, z: self.z + d.z }.normalized()
+        let dq = Quat {
+            w: 0.0,
+            x: p * dt / 2.0,
+            y: q * dt / 2.0,
+            z: r * dt / 2.0,
+        };
+        let d = self.compose(dq);
+        Quat {
+            w: self.w + d.w,
+            x: self.x + d.x,
+            y: self.y + d.y,
+            z: self.z + d.z,
+        }
+        .normalized()
     }
 }
 
@@ -161,7 +202,11 @@ impl AttitudeLoop {
         param::positive("ref_omega", gains.ref_omega)?;
         param::positive("ref_zeta", gains.ref_zeta)?;
         param::positive("max_setpoint", gains.max_setpoint)?;
-        Ok(AttitudeLoop { gains, ref_quat: attitude.normalized(), ref_rate: [0.0; 3] })
+        Ok(AttitudeLoop {
+            gains,
+            ref_quat: attitude.normalized(),
+            ref_rate: [0.0; 3],
+        })
     }
 
     /// The reference attitude.
@@ -172,7 +217,13 @@ impl AttitudeLoop {
     /// One step of `dt` seconds towards the set-point (roll, pitch, yaw in rad, NED/FRD)
     /// from the measured attitude (NED to body) and body rates (rad/s, FRD). Returns the
     /// roll, pitch and yaw commands in Paparazzi units, each within +-9600.
-    pub fn step(&mut self, setpoint: [f32; 3], attitude: Quat, rates: [f32; 3], dt: f32) -> [f32; 3] {
+    pub fn step(
+        &mut self,
+        setpoint: [f32; 3],
+        attitude: Quat,
+        rates: [f32; 3],
+        dt: f32,
+    ) -> [f32; 3] {
         let g = self.gains;
         let dt = clamp_nan(dt, 0.0, 0.1, 0.0);
         let roll = clamp_sym(setpoint[0], g.max_setpoint);
@@ -180,7 +231,7 @@ impl AttitudeLoop {
         let yaw = clamp_sym(setpoint[2], 4.0 * core::f32::consts::PI);
         let sp = Quat::from_euler(roll, pitch, yaw);
         // Reference model: second order towards the set-point.
-        let err = self.ref_quat.conj().mul(sp).shortest();
+        let err = self.ref_quat.conj().compose(sp).shortest();
         let w2 = g.ref_omega * g.ref_omega;
         for (i, e) in [err.x, err.y, err.z].iter().enumerate() {
             let accel = w2 * 2.0 * e - 2.0 * g.ref_zeta * g.ref_omega * self.ref_rate[i];
@@ -189,7 +240,7 @@ impl AttitudeLoop {
         self.ref_quat = self.ref_quat.integrate(self.ref_rate, dt);
         // Feedback.
         let att = attitude.normalized();
-        let q_err = att.conj().mul(self.ref_quat).shortest();
+        let q_err = att.conj().compose(self.ref_quat).shortest();
         let q_err = [q_err.x, q_err.y, q_err.z];
         let mut cmd = [0.0f32; 3];
         for i in 0..3 {
@@ -206,7 +257,11 @@ impl AttitudeLoop {
 /// [0, 1] and the roll, pitch, yaw commands in Paparazzi units.
 pub fn mix(thrust: f32, cmd: [f32; 3]) -> [f32; 4] {
     let t = clamp_nan(thrust, 0.0, 1.0, 0.0);
-    let c = [clamp_sym(cmd[0], MAX_PPRZ), clamp_sym(cmd[1], MAX_PPRZ), clamp_sym(cmd[2], MAX_PPRZ)];
+    let c = [
+        clamp_sym(cmd[0], MAX_PPRZ),
+        clamp_sym(cmd[1], MAX_PPRZ),
+        clamp_sym(cmd[2], MAX_PPRZ),
+    ];
     core::array::from_fn(|i| {
         let m = t + (MIX_ROLL[i] * c[0] + MIX_PITCH[i] * c[1] + MIX_YAW[i] * c[2]) / MAX_PPRZ;
         clamp_nan(m, 0.0, 1.0, 0.0)
@@ -233,7 +288,10 @@ mod tests {
         }
         // positive roll wanted: positive roll command; negative pitch: negative. (The yaw
         // command is not zero: a ZYX roll-and-pitch set-point has a small z component.)
-        assert!(cmd[0] > 0.0 && cmd[1] < 0.0 && cmd[2].abs() < cmd[0].abs() / 2.0, "{cmd:?}");
+        assert!(
+            cmd[0] > 0.0 && cmd[1] < 0.0 && cmd[2].abs() < cmd[0].abs() / 2.0,
+            "{cmd:?}"
+        );
         // settled reference: command = 12 x 650 / 4 x sin(0.05) ~ 97.5 (by hand)
         for _ in 0..4000 {
             cmd = a.step([0.1, 0.0, 0.0], Quat::IDENTITY, [0.0; 3], 0.0025);

@@ -28,6 +28,7 @@
 //! other copters exist or in which order they are evaluated.
 #![no_std]
 #![warn(missing_docs)]
+#![warn(clippy::std_instead_of_core, clippy::alloc_instead_of_core)]
 
 #[cfg(any(feature = "std", test))]
 extern crate std;

@@ -3,8 +3,10 @@
 //!
 //! Both produce a desired displacement in the body frame (x forward, y right), which a PD
 //! controller maps to attitude, clamped, as the V-REP model did (P = 2, D = 4, +-10 degrees,
-//! firmware-facts). The PD works in degrees per metre \[A: the Lua script's units are not
-//! stated; degrees per metre gives the same order of gain as the firmware's 3.65].
+//! firmware-facts). \[A\] The PD works in degrees per metre (the Lua script's units are not
+//! stated; degrees per metre gives the same order of gain as the firmware's 3.65), and its D
+//! term acts on the change of the displacement from one step to the next, as V-REP's Lua
+//! controllers difference successive steps without dividing by the step.
 
 use crate::Attitude;
 use crate::num::{clamp_nan, clamp_sym, finite_or};
@@ -20,12 +22,10 @@ use crate::sonar::{Sonar, SonarArray};
 pub struct PdParams {
     /// Proportional gain, degrees per metre (V-REP: 2).
     pub kp: f32,
-    /// Derivative gain, degrees per metre per second (V-REP: 4).
+    /// Derivative gain, degrees per metre of change from one step to the next (V-REP: 4).
     pub kd: f32,
     /// Output clamp, degrees (V-REP: 10).
     pub limit_deg: f32,
-    /// Sample period, s. \[A\] 0.2 s: the firmware's 5 Hz sonar filter rate.
-    pub period: f32,
 }
 
 impl Default for PdParams {
@@ -34,7 +34,6 @@ impl Default for PdParams {
             kp: 2.0,
             kd: 4.0,
             limit_deg: 10.0,
-            period: 0.2,
         }
     }
 }
@@ -55,7 +54,6 @@ impl DisplacementPd {
         param::finite("kp", params.kp)?;
         param::finite("kd", params.kd)?;
         param::positive("limit_deg", params.limit_deg)?;
-        param::positive("period", params.period)?;
         Ok(DisplacementPd {
             params,
             prev: [0.0; 2],
@@ -72,8 +70,8 @@ impl DisplacementPd {
         }
         let p = &self.params;
         let out = |i: usize| {
-            let rate = (d[i] - self.prev[i]) / p.period;
-            clamp_sym(p.kp * d[i] + p.kd * rate, p.limit_deg)
+            let change = d[i] - self.prev[i];
+            clamp_sym(p.kp * d[i] + p.kd * change, p.limit_deg)
         };
         let (fx, fy) = (out(0), out(1));
         self.prev = d;

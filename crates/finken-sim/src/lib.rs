@@ -1,1 +1,22 @@
-//! finken-sim (in progress).
+//! # finken-sim
+//!
+//! The FINken swarm simulator: copters as rapier3d rigid bodies flown by finken-core, the
+//! same behaviour and signal code that flies on the copters, in arenas and scenarios read
+//! from TOML files.
+#![warn(missing_docs)]
+
+pub mod arena;
+pub mod builtin;
+pub mod copter;
+pub mod error;
+pub mod log;
+pub mod onboard;
+pub mod run;
+pub mod scenario;
+pub mod sonar;
+pub mod toml_span;
+pub mod world;
+
+pub use error::{Error, InputError, Result};
+pub use scenario::{Resolved, Scenario};
+pub use world::Simulation;

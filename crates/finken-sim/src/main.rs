@@ -1,1 +1,178 @@
-fn main() {}
+//! The `finken` command: run, list and check scenarios.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use finken_sim::builtin;
+use finken_sim::run::{RunOptions, Summary, run};
+
+/// finken: the FINken swarm simulator, with sonar crosstalk.
+#[derive(Parser)]
+#[command(name = "finken", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (a built-in name or a file; default: the paper's simulation
+    /// experiment 2).
+    Run {
+        /// Built-in scenario name or path to a scenario file.
+        scenario: Option<String>,
+        /// Seed (overrides the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Simulated seconds (overrides the scenario's).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Write an MCAP log.
+        #[arg(long, value_name = "FILE.mcap")]
+        out: Option<PathBuf>,
+        /// Write the JSON summary to a file.
+        #[arg(long, value_name = "FILE.json")]
+        summary: Option<PathBuf>,
+        /// Pace the simulation to the wall clock.
+        #[arg(long)]
+        realtime: bool,
+        /// Print the summary as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Threads for sensing and flight software (results are identical for any count).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
+    /// List the built-in scenarios.
+    List,
+    /// Validate a scenario or arena file.
+    Check {
+        /// The file.
+        file: PathBuf,
+    },
+}
+
+fn print_summary(s: &Summary) {
+    println!(
+        "{}: seed {}, {:.1} s simulated in {:.2} s ({:.1}x real time), state hash {}",
+        s.scenario, s.seed, s.sim_seconds, s.wall_seconds, s.real_time_factor, s.state_hash
+    );
+    println!(
+        "  {:<10} {:>8} {:>14} {:>12} {:>12} {:>10} {:>10}",
+        "copter", "crashed", "cause", "x mean/std", "y mean/std", "min wall", "min copter"
+    );
+    for c in &s.copters {
+        let crash = c
+            .crash_time
+            .map_or("no".to_string(), |t| format!("{t:.2} s"));
+        println!(
+            "  {:<10} {:>8} {:>14} {:>5.2}/{:<5.2} {:>5.2}/{:<5.2} {:>9.2}m {:>10}",
+            c.id,
+            crash,
+            c.crash_cause.as_deref().unwrap_or("-"),
+            c.mean_x,
+            c.std_x,
+            c.mean_y,
+            c.std_y,
+            c.min_wall_distance,
+            c.min_copter_distance
+                .map_or("-".to_string(), |d| format!("{d:.2}m")),
+        );
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result: finken_sim::Result<()> = (|| match cli.command {
+        Command::List => {
+            for (name, text) in builtin::SCENARIOS {
+                let desc = toml::from_str::<toml::Table>(text)
+                    .ok()
+                    .and_then(|t| {
+                        t.get("description")
+                            .and_then(|d| d.as_str().map(String::from))
+                    })
+                    .unwrap_or_default();
+                let mark = if *name == builtin::DEFAULT_SCENARIO {
+                    " (default)"
+                } else {
+                    ""
+                };
+                println!("{name:<14} {desc}{mark}");
+            }
+            Ok(())
+        }
+        Command::Check { file } => {
+            println!("{}", builtin::check(&file)?);
+            Ok(())
+        }
+        Command::Run {
+            scenario,
+            seed,
+            duration,
+            out,
+            summary,
+            realtime,
+            json,
+            threads,
+        } => {
+            let name = scenario.unwrap_or_else(|| builtin::DEFAULT_SCENARIO.to_string());
+            let resolved = builtin::load(&name)?;
+            let text = builtin::SCENARIOS
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, t)| t.to_string())
+                .or_else(|| std::fs::read_to_string(&name).ok())
+                .unwrap_or_default();
+            if let Some(d) = duration
+                && !(d.is_finite() && d > 0.0)
+            {
+                return Err(finken_sim::Error::Input(finken_sim::InputError {
+                    location: finken_sim::error::Location {
+                        file: "<command line>".into(),
+                        line: 1,
+                        column: 1,
+                    },
+                    field: "--duration".into(),
+                    message: "must be a positive number of seconds".into(),
+                }));
+            }
+            let opts = RunOptions {
+                seed,
+                duration_s: duration,
+                realtime,
+                progress: !json,
+                log: out,
+                scenario_toml: text,
+                threads,
+            };
+            let s = run(resolved, &opts, &|| false)?;
+            let text = serde_json::to_string_pretty(&s).unwrap_or_default();
+            if let Some(p) = summary {
+                std::fs::write(&p, &text).map_err(|source| finken_sim::Error::Io {
+                    path: p.clone(),
+                    source,
+                })?;
+            }
+            if json {
+                println!("{text}");
+            } else {
+                print_summary(&s);
+            }
+            Ok(())
+        }
+    })();
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            match e {
+                finken_sim::Error::Input(_) | finken_sim::Error::UnknownScenario { .. } => {
+                    ExitCode::from(2)
+                }
+                _ => ExitCode::FAILURE,
+            }
+        }
+    }
+}

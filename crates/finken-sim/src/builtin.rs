@@ -1,0 +1,163 @@
+//! The built-in arenas and scenarios: the files under `arenas/`, compiled in so that
+//! `finken run NAME` works from anywhere.
+
+use std::path::{Path, PathBuf};
+
+use crate::arena::Arena;
+use crate::error::{Error, InputError};
+use crate::scenario::{Resolved, Scenario, Source, load_arena, read};
+
+/// Built-in arenas: (name, TOML).
+pub const ARENAS: &[(&str, &str)] = &[
+    (
+        "finken-lab",
+        include_str!("../../../arenas/finken-lab.toml"),
+    ),
+    (
+        "finken-lab-boxes",
+        include_str!("../../../arenas/finken-lab-boxes.toml"),
+    ),
+    ("hall", include_str!("../../../arenas/hall.toml")),
+];
+
+/// Built-in scenarios: (name, TOML).
+pub const SCENARIOS: &[(&str, &str)] = &[
+    (
+        "sim-1",
+        include_str!("../../../arenas/scenarios/sim-1.toml"),
+    ),
+    (
+        "sim-2",
+        include_str!("../../../arenas/scenarios/sim-2.toml"),
+    ),
+    (
+        "lab-takeoff",
+        include_str!("../../../arenas/scenarios/lab-takeoff.toml"),
+    ),
+    (
+        "lab-boxes",
+        include_str!("../../../arenas/scenarios/lab-boxes.toml"),
+    ),
+];
+
+/// The scenario `finken run` uses when none is named: the paper's simulation experiment 2.
+pub const DEFAULT_SCENARIO: &str = "sim-2";
+
+/// The names of the built-in scenarios.
+pub fn scenario_names() -> Vec<&'static str> {
+    SCENARIOS.iter().map(|(n, _)| *n).collect()
+}
+
+fn builtin_arena(name: &str) -> Option<Result<Arena, InputError>> {
+    ARENAS.iter().find(|(n, _)| *n == name).map(|(n, text)| {
+        load_arena(&Source {
+            text,
+            origin: PathBuf::from(format!("<built-in arena {n}>")),
+        })
+    })
+}
+
+/// Resolves an arena named in a scenario: a built-in name, or a file relative to `base`.
+fn resolve_arena(name: &str, base: Option<&Path>) -> Result<Arena, InputError> {
+    if let Some(a) = builtin_arena(name) {
+        return a;
+    }
+    let path = base.map_or_else(|| PathBuf::from(name), |b| b.join(name));
+    let text = std::fs::read_to_string(&path).map_err(|e| InputError {
+        location: crate::error::Location {
+            file: path.clone(),
+            line: 1,
+            column: 1,
+        },
+        field: "arena".into(),
+        message: format!(
+            "cannot read the arena file ({e}); built-in arenas: {}",
+            ARENAS
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    })?;
+    load_arena(&Source {
+        text: &text,
+        origin: path,
+    })
+}
+
+/// Loads a scenario from its TOML text; `origin` names it in errors and locates relative
+/// arena files.
+pub fn load_text(text: &str, origin: &Path) -> Result<Resolved, InputError> {
+    let base = origin.parent();
+    Scenario::load(
+        &Source {
+            text,
+            origin: origin.to_path_buf(),
+        },
+        &|n| resolve_arena(n, base),
+    )
+}
+
+/// Loads a built-in scenario by name, or a scenario file by path.
+pub fn load(name_or_path: &str) -> crate::Result<Resolved> {
+    if let Some((n, text)) = SCENARIOS.iter().find(|(n, _)| *n == name_or_path) {
+        return Ok(load_text(text, Path::new(&format!("<built-in {n}>")))?);
+    }
+    let path = Path::new(name_or_path);
+    if !path.exists() {
+        return Err(Error::UnknownScenario {
+            name: name_or_path.into(),
+            known: scenario_names().join(", "),
+        });
+    }
+    let text = read(path)?;
+    Ok(load_text(&text, path)?)
+}
+
+/// Validates a scenario or an arena file (told apart by its `copters`), for `finken check`.
+pub fn check(path: &Path) -> crate::Result<String> {
+    let text = read(path)?;
+    let is_scenario = toml::from_str::<toml::Table>(&text)
+        .map(|t| t.contains_key("copters"))
+        .unwrap_or(true);
+    if is_scenario {
+        let r = load_text(&text, path)?;
+        Ok(format!(
+            "{}: scenario `{}` is valid: {} copter(s) in `{}`, {} s",
+            path.display(),
+            r.scenario.name,
+            r.scenario.copters.len(),
+            r.arena.name,
+            r.scenario.duration_s
+        ))
+    } else {
+        let a = load_arena(&Source {
+            text: &text,
+            origin: path.to_path_buf(),
+        })?;
+        Ok(format!(
+            "{}: arena `{}` is valid: {} x {} x {} m",
+            path.display(),
+            a.name,
+            a.size[0],
+            a.size[1],
+            a.size[2]
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_loads() {
+        for (n, _) in ARENAS {
+            builtin_arena(n).unwrap().unwrap();
+        }
+        for n in scenario_names() {
+            load(n).unwrap_or_else(|e| panic!("{n}: {e}"));
+        }
+        assert!(scenario_names().contains(&DEFAULT_SCENARIO));
+    }
+}

@@ -1,0 +1,701 @@
+//! The simulation: copters as rapier3d rigid bodies in the arena, stepped at the physics
+//! rate with their flight software, crash detection and the statistics of the summary.
+//!
+//! Determinism: copters are processed in scenario order; rapier runs single-threaded with
+//! `enhanced-determinism`; every random number comes from a counter-based stream keyed by
+//! (seed, copter, sonar, purpose, k); nothing that affects state iterates a hash map.
+
+use finken_core::Sonar;
+use finken_core::attitude::Quat;
+use finken_core::rng::Stream;
+use rapier3d::prelude::*;
+
+use crate::arena::{Arena, Surface};
+use crate::copter::{AirframeParams, GRAVITY, Motors, frd_from_flu};
+use crate::onboard::{Onboard, SensorInput};
+use crate::scenario::{CopterSpec, Mode, Resolved, Start};
+use crate::sonar;
+
+/// Thickness of the room's walls, floor and ceiling colliders, m.
+const WALL_THICKNESS: f32 = 0.5;
+/// Distance from the body centre down to the IR sensor and the landing gear, m. \[A\]
+pub const BODY_BOTTOM: f32 = 0.025;
+/// Range of the IR sensor's ray, m (the acceptance window ends at 3 m, firmware-facts).
+const IR_MAX_RANGE: f32 = 3.0;
+/// Impact speed on the floor above which a contact is a crash, m/s. \[A\] 3 m/s: a fall from
+/// about 0.45 m; the flight plan cuts the motors at 0.25 m when landing.
+pub const FLOOR_CRASH_SPEED: f32 = 3.0;
+
+/// Why and when a copter crashed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crash {
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// What it hit.
+    pub cause: Surface,
+    /// The impact speed along the contact normal, m/s.
+    pub speed: f32,
+}
+
+/// Something that happened, in order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    /// Physics step.
+    pub step: u64,
+    /// Copter index.
+    pub copter: u32,
+    /// What.
+    pub kind: EventKind,
+}
+
+/// The kinds of events.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EventKind {
+    /// A crash.
+    Crashed(Crash),
+}
+
+/// Running statistics of one copter, sampled at the tracking rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackStats {
+    /// Samples taken.
+    pub n: u64,
+    mean: [f64; 2],
+    m2: [f64; 2],
+    /// Smallest distance from the centre to a wall, m.
+    pub min_wall_distance: f32,
+    /// Smallest centre distance to another copter, m (infinite alone).
+    pub min_copter_distance: f32,
+}
+
+impl TrackStats {
+    fn new() -> Self {
+        TrackStats {
+            n: 0,
+            mean: [0.0; 2],
+            m2: [0.0; 2],
+            min_wall_distance: f32::INFINITY,
+            min_copter_distance: f32::INFINITY,
+        }
+    }
+
+    fn add(&mut self, x: f32, y: f32) {
+        self.n += 1;
+        for (i, v) in [x as f64, y as f64].into_iter().enumerate() {
+            let d = v - self.mean[i];
+            self.mean[i] += d / self.n as f64;
+            self.m2[i] += d * (v - self.mean[i]);
+        }
+    }
+
+    /// Mean of x and y, m.
+    pub fn mean(&self) -> [f64; 2] {
+        self.mean
+    }
+
+    /// Standard deviation of x and y, m (population).
+    pub fn std(&self) -> [f64; 2] {
+        let n = self.n.max(1) as f64;
+        [(self.m2[0] / n).sqrt(), (self.m2[1] / n).sqrt()]
+    }
+}
+
+/// One simulated copter.
+pub struct Copter {
+    /// Index in the scenario.
+    pub index: u32,
+    /// Its scenario entry.
+    pub spec: CopterSpec,
+    /// The rigid body.
+    pub body: RigidBodyHandle,
+    /// Its (compound) collider.
+    pub collider: ColliderHandle,
+    /// Physical parameters.
+    pub airframe: AirframeParams,
+    /// Its flight software.
+    pub onboard: Onboard,
+    /// Rotor thrusts.
+    pub motors: Motors,
+    /// The last motor commands.
+    pub commands: [f32; 4],
+    /// Set once it has crashed.
+    pub crash: Option<Crash>,
+    /// Tracking statistics.
+    pub stats: TrackStats,
+    noise: [Stream; 4],
+    noise_k: [u64; 4],
+    turn_rate: f32,
+    yaw: f32,
+    prev_linvel: Vector,
+}
+
+/// A running simulation.
+pub struct Simulation {
+    /// The scenario and its arena.
+    pub resolved: Resolved,
+    world: PhysicsWorld,
+    /// The copters, in scenario order.
+    pub copters: Vec<Copter>,
+    step: u64,
+    dt: f32,
+    events: Vec<Event>,
+    next_track: u64,
+    cones: Vec<[f32; 3]>,
+    threads: usize,
+}
+
+fn vec3(a: [f32; 3]) -> Vector {
+    Vector::new(a[0], a[1], a[2])
+}
+
+fn build_arena(world: &mut PhysicsWorld, arena: &Arena) {
+    let [sx, sy, sz] = arena.size;
+    let t = WALL_THICKNESS;
+    let h = t / 2.0;
+    let m = t; // walls reach past the corners
+    let mut slab = |half: [f32; 3], center: [f32; 3], s: Surface| {
+        let c = ColliderBuilder::cuboid(half[0], half[1], half[2])
+            .translation(vec3(center))
+            .user_data(s.to_user_data())
+            .build();
+        world.colliders.insert(c);
+    };
+    slab(
+        [h, sy / 2.0 + m, sz / 2.0 + m],
+        [-h, sy / 2.0, sz / 2.0],
+        Surface::WallXMin,
+    );
+    slab(
+        [h, sy / 2.0 + m, sz / 2.0 + m],
+        [sx + h, sy / 2.0, sz / 2.0],
+        Surface::WallXMax,
+    );
+    slab(
+        [sx / 2.0 + m, h, sz / 2.0 + m],
+        [sx / 2.0, -h, sz / 2.0],
+        Surface::WallYMin,
+    );
+    slab(
+        [sx / 2.0 + m, h, sz / 2.0 + m],
+        [sx / 2.0, sy + h, sz / 2.0],
+        Surface::WallYMax,
+    );
+    slab(
+        [sx / 2.0 + m, sy / 2.0 + m, h],
+        [sx / 2.0, sy / 2.0, -h],
+        Surface::Floor,
+    );
+    if arena.ceiling {
+        slab(
+            [sx / 2.0 + m, sy / 2.0 + m, h],
+            [sx / 2.0, sy / 2.0, sz + h],
+            Surface::Ceiling,
+        );
+    }
+    for (i, b) in arena.boxes.iter().enumerate() {
+        let c = ColliderBuilder::cuboid(b.size[0] / 2.0, b.size[1] / 2.0, b.size[2] / 2.0)
+            .translation(vec3(b.center))
+            .rotation(Vector::new(0.0, 0.0, b.yaw_deg.to_radians()))
+            .user_data(Surface::Box(i as u32).to_user_data())
+            .build();
+        world.colliders.insert(c);
+    }
+    for (i, o) in arena.obstacles.iter().enumerate() {
+        let pts: Vec<Vector> = o.points.iter().map(|p| vec3(*p)).collect();
+        // validated: the hull exists
+        if let Some(b) = ColliderBuilder::convex_hull(&pts) {
+            world.colliders.insert(
+                b.user_data(Surface::Obstacle(i as u32).to_user_data())
+                    .build(),
+            );
+        }
+    }
+}
+
+/// The copter's colliders: the body box, two arms and four rotor discs, as one compound.
+fn copter_shape(a: &AirframeParams) -> SharedShape {
+    let [bx, by, bz] = a.body_size;
+    let arm_len = a.arm * std::f32::consts::SQRT_2;
+    let mut parts = vec![(
+        Pose::IDENTITY,
+        SharedShape::cuboid(bx / 2.0, by / 2.0, bz / 2.0),
+    )];
+    for angle in [std::f32::consts::FRAC_PI_4, -std::f32::consts::FRAC_PI_4] {
+        let pose = Pose::from_rotation(Rotation::from_rotation_z(angle));
+        parts.push((pose, SharedShape::cuboid(arm_len, 0.01, 0.005)));
+    }
+    let disc = SharedShape::cylinder(0.005, a.rotor_diameter / 2.0);
+    for r in a.rotor_positions() {
+        let pose = Pose::from_parts(
+            Vector::new(r[0], r[1], bz / 2.0 - 0.005),
+            Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2),
+        );
+        parts.push((pose, disc.clone()));
+    }
+    SharedShape::compound(parts)
+}
+
+impl Simulation {
+    /// Builds the simulation of a validated scenario.
+    pub fn new(resolved: Resolved) -> Result<Self, crate::error::InputError> {
+        let s = &resolved.scenario;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -GRAVITY);
+        let dt = (1.0 / s.physics_hz) as f32;
+        world.integration_parameters.dt = dt;
+        build_arena(&mut world, &resolved.arena);
+        let mut copters = Vec::with_capacity(s.copters.len());
+        for (i, spec) in s.copters.iter().enumerate() {
+            let index = i as u32;
+            let airframe = spec.airframe_params();
+            let hover_z = spec.flight_plan.hover_setpoint + BODY_BOTTOM;
+            let z = match (spec.position.get(2), spec.start, spec.mode) {
+                (Some(z), _, _) => z.max(BODY_BOTTOM + 0.001),
+                (None, Start::Hover, Mode::Autonomous | Mode::MixedManual) => hover_z,
+                _ => BODY_BOTTOM + 0.001,
+            };
+            let yaw = spec.yaw_deg.to_radians();
+            let inertia = airframe.inertia();
+            let builder = if spec.mode == Mode::Parked {
+                RigidBodyBuilder::kinematic_position_based()
+            } else {
+                RigidBodyBuilder::dynamic()
+            };
+            let body = builder
+                .translation(Vector::new(spec.position[0], spec.position[1], z))
+                .rotation(Vector::new(0.0, 0.0, yaw))
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    airframe.mass,
+                    vec3(inertia),
+                ))
+                .user_data(Surface::Copter(index).to_user_data())
+                .build();
+            let body = world.bodies.insert(body);
+            let collider = ColliderBuilder::new(copter_shape(&airframe))
+                .density(0.0)
+                .friction(0.8)
+                .restitution(0.1)
+                .user_data(Surface::Copter(index).to_user_data())
+                .build();
+            let collider = world
+                .colliders
+                .insert_with_parent(collider, body, &mut world.bodies);
+            let onboard = Onboard::new(spec, index, s.seed, &airframe, -yaw).map_err(|e| {
+                crate::error::InputError {
+                    location: crate::error::Location {
+                        file: format!("<scenario {}>", s.name).into(),
+                        line: 1,
+                        column: 1,
+                    },
+                    field: format!("copters[{i}].{}", e.field),
+                    message: e.reason.into(),
+                }
+            })?;
+            let hover_thrust = if onboard.motors_on() {
+                airframe.mass * GRAVITY / 4.0
+            } else {
+                0.0
+            };
+            copters.push(Copter {
+                index,
+                spec: spec.clone(),
+                body,
+                collider,
+                airframe,
+                onboard,
+                motors: Motors {
+                    thrust: [hover_thrust; 4],
+                },
+                commands: [0.0; 4],
+                crash: None,
+                stats: TrackStats::new(),
+                noise: Sonar::ALL.map(|so| sonar::noise_stream(s.seed, index, so)),
+                noise_k: [0; 4],
+                turn_rate: spec.turn_deg_s.to_radians(),
+                yaw,
+                prev_linvel: Vector::ZERO,
+            });
+        }
+        Ok(Simulation {
+            resolved,
+            world,
+            copters,
+            step: 0,
+            dt,
+            events: Vec::new(),
+            next_track: 0,
+            cones: sonar::cone_directions(sonar::VREP_HALF_ANGLE),
+            threads: 1,
+        })
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.step as f64 / self.resolved.scenario.physics_hz
+    }
+
+    /// Simulated time of step `k`, integer microseconds.
+    fn time_us(&self, k: u64) -> u64 {
+        (k as f64 * 1.0e6 / self.resolved.scenario.physics_hz).floor() as u64
+    }
+
+    /// Physics steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// The physics step, s.
+    pub fn dt(&self) -> f32 {
+        self.dt
+    }
+
+    /// Number of steps for the scenario's duration.
+    pub fn total_steps(&self) -> u64 {
+        (self.resolved.scenario.duration_s * self.resolved.scenario.physics_hz).round() as u64
+    }
+
+    /// The events so far, in order.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+
+    /// Pose of copter `i`: position and rotation (world from FLU body).
+    pub fn pose(&self, i: usize) -> Pose {
+        *self.world.bodies[self.copters[i].body].position()
+    }
+
+    /// Linear and angular velocity (world frame) of copter `i`.
+    pub fn velocity(&self, i: usize) -> (Vector, Vector) {
+        let b = &self.world.bodies[self.copters[i].body];
+        (b.linvel(), b.angvel())
+    }
+
+    /// Sets how many threads the sensing and flight-software stage uses (1 = this thread).
+    /// Results are bit-identical for every count: each copter's work reads the world and
+    /// writes only that copter.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
+    }
+
+    /// Advances one physics step.
+    pub fn step(&mut self) {
+        let now_us = self.time_us(self.step);
+        let dt = self.dt;
+        // 1. Sensing and flight software (reads the world, writes each copter's own state).
+        let ctx = SenseContext {
+            world: &self.world,
+            cones: &self.cones,
+            now_us,
+            dt,
+        };
+        if self.threads <= 1 || self.copters.len() < 2 * self.threads {
+            for c in &mut self.copters {
+                ctx.sense_and_control(c);
+            }
+        } else {
+            let chunk = self.copters.len().div_ceil(self.threads);
+            std::thread::scope(|scope| {
+                for part in self.copters.chunks_mut(chunk) {
+                    let ctx = &ctx;
+                    scope.spawn(move || part.iter_mut().for_each(|c| ctx.sense_and_control(c)));
+                }
+            });
+        }
+        // 2. Forces.
+        let dt = self.dt;
+        for c in &mut self.copters {
+            let b = &mut self.world.bodies[c.body];
+            if c.spec.mode == Mode::Parked {
+                c.yaw += c.turn_rate * dt;
+                b.set_next_kinematic_rotation(Rotation::from_rotation_z(c.yaw));
+                continue;
+            }
+            let a = &c.airframe;
+            c.motors.step(c.commands, a.motor_tau, dt);
+            let f = c.motors.thrust;
+            let mut torque_flu = Vector::ZERO;
+            for (k, r) in a.rotor_positions().iter().enumerate() {
+                torque_flu.x += r[1] * f[k];
+                torque_flu.y -= r[0] * f[k];
+                // reaction torque: the yaw mixing sign says which way (FRD), z flips to FLU
+                torque_flu.z -= finken_core::attitude::MIX_YAW[k] * a.yaw_torque_per_newton * f[k];
+            }
+            let rot = b.position().rotation;
+            let thrust = rot * Vector::new(0.0, 0.0, f.iter().sum::<f32>());
+            let force = thrust - b.linvel() * a.linear_drag;
+            let torque = rot * torque_flu - b.angvel() * a.angular_drag;
+            b.reset_forces(false);
+            b.reset_torques(false);
+            b.add_force(force, true);
+            b.add_torque(torque, true);
+        }
+        // 3. Physics.
+        self.world.step();
+        self.step += 1;
+        // 4. Crashes.
+        self.detect_crashes();
+        // 5. Tracking statistics at the tracking rate.
+        let track_hz = self.resolved.scenario.log.tracking_hz;
+        while (self.next_track as f64) / track_hz <= self.time_s() {
+            self.next_track += 1;
+            self.sample_stats();
+        }
+    }
+
+    fn detect_crashes(&mut self) {
+        let s = &self.resolved.scenario;
+        let time_s = self.time_s();
+        for i in 0..self.copters.len() {
+            let c = &self.copters[i];
+            if c.crash.is_some() || c.spec.mode == Mode::Parked {
+                continue;
+            }
+            let mut hit: Option<(Surface, f32)> = None;
+            for pair in self.world.narrow_phase.contact_pairs_with(c.collider) {
+                if !pair.has_any_active_contact() {
+                    continue;
+                }
+                let other = if pair.collider1 == c.collider {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                };
+                let Some(oc) = self.world.colliders.get(other) else {
+                    continue;
+                };
+                let surface = Surface::from_user_data(oc.user_data);
+                let other_vel = match surface {
+                    Surface::Copter(j) => self.copters[j as usize].prev_linvel,
+                    _ => Vector::ZERO,
+                };
+                let rel = c.prev_linvel - other_vel;
+                for m in pair.manifolds() {
+                    let speed = rel.dot(m.data.normal).abs();
+                    let limit = if surface == Surface::Floor {
+                        FLOOR_CRASH_SPEED
+                    } else {
+                        s.crash_speed
+                    };
+                    if speed > limit && hit.is_none_or(|(_, v)| speed > v) {
+                        hit = Some((surface, speed));
+                    }
+                }
+            }
+            if let Some((cause, speed)) = hit {
+                let crash = Crash {
+                    time_s,
+                    cause,
+                    speed,
+                };
+                self.copters[i].crash = Some(crash);
+                self.events.push(Event {
+                    step: self.step,
+                    copter: i as u32,
+                    kind: EventKind::Crashed(crash),
+                });
+            }
+        }
+    }
+
+    fn sample_stats(&mut self) {
+        let arena_ref = &self.resolved.arena;
+        let positions: Vec<Vector> = self
+            .copters
+            .iter()
+            .map(|c| self.world.bodies[c.body].translation())
+            .collect();
+        let nearest = nearest_distances(&positions);
+        for (i, c) in self.copters.iter_mut().enumerate() {
+            let p = positions[i];
+            c.stats.add(p.x, p.y);
+            c.stats.min_wall_distance = c
+                .stats
+                .min_wall_distance
+                .min(arena_ref.wall_distance(p.x, p.y));
+            c.stats.min_copter_distance = c.stats.min_copter_distance.min(nearest[i]);
+        }
+    }
+
+    /// A hash of the bits of every copter's pose and velocity and of the order of events
+    /// (FNV-1a, 64 bit; -0.0 counts as 0.0).
+    pub fn state_hash(&self) -> u64 {
+        let mut h = Fnv::new();
+        for c in &self.copters {
+            let b = &self.world.bodies[c.body];
+            let p = b.position();
+            for v in [
+                p.translation.to_array(),
+                b.linvel().to_array(),
+                b.angvel().to_array(),
+            ] {
+                v.iter().for_each(|x| h.f32(*x));
+            }
+            [p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w]
+                .iter()
+                .for_each(|x| h.f32(*x));
+        }
+        for e in &self.events {
+            h.u64(e.step);
+            h.u64(e.copter as u64);
+            match e.kind {
+                EventKind::Crashed(c) => {
+                    h.u64(1);
+                    h.u64(c.cause.to_user_data() as u64);
+                }
+            }
+        }
+        h.0
+    }
+}
+
+/// What the sensing stage reads: the world as it was at the start of the step.
+struct SenseContext<'a> {
+    world: &'a PhysicsWorld,
+    cones: &'a [[f32; 3]],
+    now_us: u64,
+    dt: f32,
+}
+
+impl SenseContext<'_> {
+    /// Distance along a ray to the first collider that is not part of `exclude`.
+    fn cast(&self, origin: Vector, dir: Vector, max: f32, exclude: RigidBodyHandle) -> Option<f32> {
+        let filter = QueryFilter::default().exclude_rigid_body(exclude);
+        self.world
+            .cast_ray(&Ray::new(origin, dir), max, true, filter)
+            .map(|(_, toi)| toi)
+    }
+
+    /// The true range a sonar of a copter at `pose` sees, by its geometry model.
+    fn sonar_range(
+        &self,
+        pose: &Pose,
+        s: Sonar,
+        model: sonar::GeometryModel,
+        body: RigidBodyHandle,
+    ) -> Option<f32> {
+        let axis = vec3(sonar::axis_flu(s));
+        let dir = pose.rotation * axis;
+        let origin = pose.translation + dir * sonar::MOUNT_OFFSET;
+        match model {
+            sonar::GeometryModel::Ray => self.cast(origin, dir, sonar::MAX_RANGE, body),
+            sonar::GeometryModel::VrepCone => {
+                // sensor frame: x along the axis, z up in the body, y completing it
+                let up = pose.rotation * Vector::Z;
+                let side = up.cross(dir);
+                let filter = QueryFilter::default().exclude_rigid_body(body);
+                let qp = self.world.query_pipeline_with_filter(filter);
+                let cos_max = sonar::VREP_MAX_NORMAL_ANGLE.cos();
+                self.cones
+                    .iter()
+                    .filter_map(|d| {
+                        let ray_dir = dir * d[0] + side * d[1] + up * d[2];
+                        let (_, hit) = qp.cast_ray_and_get_normal(
+                            &Ray::new(origin, ray_dir),
+                            sonar::MAX_RANGE,
+                            true,
+                        )?;
+                        (hit.normal.dot(-ray_dir) >= cos_max && hit.time_of_impact >= 0.1)
+                            .then_some(hit.time_of_impact)
+                    })
+                    .min_by(f32::total_cmp)
+            }
+        }
+    }
+
+    /// One copter's sensors and flight software for this step.
+    fn sense_and_control(&self, c: &mut Copter) {
+        if c.crash.is_some() {
+            c.commands = [0.0; 4];
+            return;
+        }
+        let body = &self.world.bodies[c.body];
+        let pose = *body.position();
+        let (linvel, angvel) = (body.linvel(), body.angvel());
+        // sonar pings due now: geometry at the firing time (model section 3)
+        while let Some(ping) = c.onboard.take_due_ping(self.now_us) {
+            let range = self.sonar_range(&pose, ping.sonar, c.spec.sonar.geometry, c.body);
+            let s = ping.sonar.index();
+            let reading = sonar::report(range, c.spec.sonar.noise_m, &c.noise[s], c.noise_k[s]);
+            c.noise_k[s] += 1;
+            c.onboard.deliver(&ping, reading);
+        }
+        let down = pose.rotation * Vector::new(0.0, 0.0, -1.0);
+        let ir_origin = pose.translation + down * BODY_BOTTOM;
+        let ir_range = self.cast(ir_origin, down, IR_MAX_RANGE, c.body);
+        let q = pose.rotation;
+        let rates_flu = q.inverse() * angvel;
+        let input = SensorInput {
+            attitude: Quat {
+                w: q.w,
+                x: q.x,
+                y: -q.y,
+                z: -q.z,
+            },
+            rates: frd_from_flu(rates_flu.to_array()),
+            ir_range,
+        };
+        c.commands = c.onboard.step(self.now_us, self.dt, &input);
+        c.prev_linvel = linvel;
+    }
+}
+
+/// For each position, the horizontal distance to the nearest other one (infinite alone).
+/// A uniform grid of 2 m cells; beyond the neighbouring cells, an exact scan.
+pub fn nearest_distances(p: &[Vector]) -> Vec<f32> {
+    const CELL: f32 = 2.0;
+    let key = |v: &Vector| ((v.x / CELL).floor() as i64, (v.y / CELL).floor() as i64);
+    let mut cells: Vec<((i64, i64), usize)> =
+        p.iter().enumerate().map(|(i, v)| (key(v), i)).collect();
+    cells.sort_unstable();
+    let dist = |a: &Vector, b: &Vector| ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt();
+    (0..p.len())
+        .map(|i| {
+            let (cx, cy) = key(&p[i]);
+            let mut best = f32::INFINITY;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    let k = (cx + dx, cy + dy);
+                    let start = cells.partition_point(|(c, _)| *c < k);
+                    for (c, j) in &cells[start..] {
+                        if *c != k {
+                            break;
+                        }
+                        if *j != i {
+                            best = best.min(dist(&p[i], &p[*j]));
+                        }
+                    }
+                }
+            }
+            if best > CELL {
+                // nothing in the neighbouring cells: the nearest may be anywhere
+                best = p
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, q)| dist(&p[i], q))
+                    .fold(f32::INFINITY, f32::min);
+            }
+            best
+        })
+        .collect()
+}
+
+/// FNV-1a, 64 bit.
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn u64(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    fn f32(&mut self, v: f32) {
+        let v = if v == 0.0 { 0.0f32 } else { v };
+        self.u64(v.to_bits() as u64);
+    }
+}

@@ -1,0 +1,71 @@
+//! Determinism: the same scenario and seed give bit-identical results on every run and at
+//! every thread count; golden hashes guard against unintended changes, as rapier's
+//! snapshot tests do. Re-mint a golden hash only when a change is meant to alter the
+//! simulation, and say so in the commit.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::scenario;
+use finken_sim::{Simulation, builtin};
+
+fn hash_of(name: &str, seconds: f64, threads: usize) -> String {
+    let r = builtin::load(name).unwrap();
+    let mut sim = Simulation::new(r).unwrap();
+    sim.set_threads(threads);
+    let steps = (seconds * sim.resolved.scenario.physics_hz) as u64;
+    for _ in 0..steps {
+        sim.step();
+    }
+    format!("{:016x}", sim.state_hash())
+}
+
+#[test]
+fn golden_hashes() {
+    // (scenario, seconds, hash)
+    let golden = [
+        ("sim-2", 5.0, "c5d769b55830db51"),
+        ("lab-boxes", 5.0, "3584394057f77253"),
+        ("lab-takeoff", 20.0, "c1d2aad18b877bf9"),
+    ];
+    let mut wrong = Vec::new();
+    for (name, secs, want) in golden {
+        let got = hash_of(name, secs, 1);
+        if got != want {
+            wrong.push(format!("{name} {secs} s: {got} (golden {want})"));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "state hashes changed:\n{}",
+        wrong.join("\n")
+    );
+}
+
+#[test]
+fn two_runs_agree() {
+    assert_eq!(hash_of("sim-2", 10.0, 1), hash_of("sim-2", 10.0, 1));
+}
+
+#[test]
+fn thread_counts_agree() {
+    // 12 copters so that the work really splits over the threads
+    let mut text =
+        String::from("name = \"grid\"\narena = \"finken-lab\"\nduration_s = 4.0\nseed = 7\n");
+    for i in 0..12 {
+        let (x, y) = (0.5 + (i % 4) as f32 * 1.0, 0.6 + (i / 4) as f32 * 0.9);
+        text += &format!("[[copters]]\nid = \"c{i}\"\nposition = [{x}, {y}]\nstart = \"hover\"\n");
+    }
+    let run = |threads: usize| {
+        let mut sim = Simulation::new(scenario(&text)).unwrap();
+        sim.set_threads(threads);
+        for _ in 0..1600 {
+            sim.step();
+        }
+        sim.state_hash()
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
+}

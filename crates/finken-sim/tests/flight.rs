@@ -1,0 +1,110 @@
+//! The copter flies as the real one does: it takes off and hovers at the set-point, a
+//! pitch or roll set-point moves it the right way, and flying into a wall crashes it.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::{piloted, run_for, scenario};
+use finken_sim::arena::Surface;
+
+#[test]
+fn takes_off_and_hovers_near_the_setpoint() {
+    // The firmware's flight plan: 15 s idle, take-off, height loop at 0.6 m (FINken3 gains).
+    // The real copter hovered at about 0.56 m for a 0.6 m set-point (firmware-facts, flight
+    // log); finken's IR height must settle within 0.55..0.65 m from 30 s on.
+    let r = scenario(
+        r#"
+name = "hover"
+arena = "finken-lab"
+duration_s = 45.0
+[[copters]]
+id = "c"
+position = [2.0, 1.5]
+behaviour = { kind = "none" }
+"#,
+    );
+    let mut on_ground_until = None;
+    let mut heights = Vec::new();
+    let sim = run_for(r, 45.0, |sim| {
+        let z = sim.pose(0).translation.z;
+        if on_ground_until.is_none() && z > 0.1 {
+            on_ground_until = Some(sim.time_s());
+        }
+        if sim.time_s() >= 30.0 {
+            heights.push(sim.copters[0].onboard.height_estimate());
+        }
+    });
+    let lift = on_ground_until.expect("never took off");
+    assert!(
+        (15.0..17.0).contains(&lift),
+        "took off at {lift} s (flight plan: after 15 s idle)"
+    );
+    let (lo, hi) = heights
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), h| (a.min(*h), b.max(*h)));
+    assert!(
+        lo >= 0.55 && hi <= 0.65,
+        "IR height from 30 s: {lo:.3}..{hi:.3} m"
+    );
+    assert!(sim.copters[0].crash.is_none());
+}
+
+#[test]
+fn pitch_and_roll_setpoints_move_the_copter_the_right_way() {
+    // Stick -6500 is -5 degrees of pitch: nose down, so the copter flies forwards (+x at yaw
+    // 0). Stick +6500 is +5 degrees of roll: right side down, it flies to its right (-y).
+    let pitch = scenario(&piloted(
+        1.0,
+        1.5,
+        "[[1.0, 0.0, -6500.0, 0.0], [2.5, 0.0, 0.0, 0.0]]",
+    ));
+    let sim = run_for(pitch, 4.0, |_| {});
+    let p = sim.pose(0).translation;
+    assert!(p.x > 1.3, "x {} after a forward pitch", p.x);
+    assert!((p.y - 1.5).abs() < 0.15, "y drifted to {}", p.y);
+    let roll = scenario(&piloted(
+        2.0,
+        2.0,
+        "[[1.0, 6500.0, 0.0, 0.0], [2.5, 0.0, 0.0, 0.0]]",
+    ));
+    let sim = run_for(roll, 4.0, |_| {});
+    let p = sim.pose(0).translation;
+    assert!(p.y < 1.7, "y {} after a right roll", p.y);
+    assert!((p.x - 2.0).abs() < 0.15, "x drifted to {}", p.x);
+}
+
+#[test]
+fn flying_into_a_wall_crashes_and_the_run_goes_on() {
+    // Full forward stick (-10 degrees) from the middle towards the wall at x = 4.
+    let r = scenario(&piloted(2.0, 1.5, "[[0.5, 0.0, -13000.0, 0.0]]"));
+    let sim = run_for(r, 6.0, |_| {});
+    let crash = sim.copters[0].crash.expect("no crash");
+    assert_eq!(crash.cause, Surface::WallXMax);
+    assert!(crash.speed > 0.5, "impact {} m/s", crash.speed);
+    // rotors stopped, it fell: on the floor at the end
+    assert!(
+        sim.pose(0).translation.z < 0.15,
+        "z {}",
+        sim.pose(0).translation.z
+    );
+    assert_eq!(sim.events().len(), 1);
+}
+
+#[test]
+fn a_gentle_touch_is_not_a_crash() {
+    // Parked copters stand on the floor; a copter resting there is not crashed.
+    let r = scenario(
+        r#"
+name = "rest"
+arena = "finken-lab"
+duration_s = 5.0
+[[copters]]
+id = "a"
+position = [2.0, 1.5]
+behaviour = { kind = "none" }
+"#,
+    );
+    let sim = run_for(r, 5.0, |_| {});
+    assert!(sim.copters[0].crash.is_none());
+}
