@@ -114,6 +114,49 @@ pub fn load(name_or_path: &str) -> crate::Result<Resolved> {
     Ok(load_text(&text, path)?)
 }
 
+/// `n` copters hovering with Wall-Avoid in a hall sized for one copter per 4 square metres
+/// (a 2 m grid), for scaling studies: `finken run hall --copters N`.
+pub fn hall_scenario(n: usize, duration_s: f64, seed: u64) -> Resolved {
+    let per_side = (n as f64).sqrt().ceil().max(1.0) as usize;
+    let side = 2.0 * per_side as f32;
+    let copters = (0..n)
+        .map(|i| crate::scenario::CopterSpec {
+            id: format!("c{i}"),
+            position: vec![
+                1.0 + 2.0 * (i % per_side) as f32,
+                1.0 + 2.0 * (i / per_side) as f32,
+            ],
+            yaw_deg: 0.0,
+            airframe: crate::copter::Airframe::default(),
+            mass_kg: None,
+            mode: crate::scenario::Mode::Autonomous,
+            start: crate::scenario::Start::Hover,
+            behaviour: crate::scenario::BehaviourSpec::default(),
+            sonar: crate::scenario::SonarSpec::default(),
+            schedule: crate::scenario::ScheduleSpec::default(),
+            filter: crate::scenario::FilterSpec::default(),
+            control_hz: 5.0,
+            height_gains: crate::scenario::HeightPreset::default(),
+            flight_plan: finken_core::flight_plan::FlightPlanParams::default(),
+            pilot: None,
+            turn_deg_s: 0.0,
+        })
+        .collect();
+    let arena = Arena::hall(side, side);
+    let scenario = Scenario {
+        name: format!("hall-{n}"),
+        description: format!("{n} copters hovering with Wall-Avoid in a {side} x {side} m hall"),
+        arena: crate::scenario::ArenaRef::Name("hall".into()),
+        duration_s,
+        seed,
+        physics_hz: 400.0,
+        crash_speed: 0.5,
+        log: crate::scenario::LogSpec::default(),
+        copters,
+    };
+    Resolved { scenario, arena }
+}
+
 /// Validates a scenario or an arena file (told apart by its `copters`), for `finken check`.
 pub fn check(path: &Path) -> crate::Result<String> {
     let text = read(path)?;
