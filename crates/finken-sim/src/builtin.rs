@@ -140,6 +140,9 @@ pub fn hall_scenario(n: usize, duration_s: f64, seed: u64) -> Resolved {
             flight_plan: finken_core::flight_plan::FlightPlanParams::default(),
             pilot: None,
             turn_deg_s: 0.0,
+            clock_ppm: None,
+            boot_phase_ms: None,
+            ir: crate::ir::IrParams::default(),
         })
         .collect();
     let arena = Arena::hall(side, side);
@@ -152,6 +155,7 @@ pub fn hall_scenario(n: usize, duration_s: f64, seed: u64) -> Resolved {
         physics_hz: 400.0,
         crash_speed: 0.5,
         log: crate::scenario::LogSpec::default(),
+        channel: crate::channel::ChannelParams::default(),
         copters,
     };
     Resolved { scenario, arena }

@@ -7,12 +7,16 @@
 
 pub mod arena;
 pub mod builtin;
+pub mod channel;
 pub mod copter;
 pub mod error;
+pub mod imu;
+pub mod ir;
 pub mod log;
 pub mod onboard;
 pub mod run;
 pub mod scenario;
+pub mod sensing;
 pub mod sonar;
 pub mod toml_span;
 pub mod world;

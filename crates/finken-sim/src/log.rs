@@ -17,12 +17,14 @@ pub struct Log {
     pose: u16,
     state: u16,
     events: u16,
+    sonar: u16,
     sequence: u32,
     events_written: usize,
 }
 
 const POSE_SCHEMA: &str = r#"{"type":"object","title":"finken.Pose","properties":{"copter":{"type":"string"},"t":{"type":"number"},"position":{"type":"array","items":{"type":"number"}},"orientation":{"type":"array","items":{"type":"number"},"description":"quaternion x, y, z, w, world from body (FLU)"},"velocity":{"type":"array","items":{"type":"number"}},"crashed":{"type":"boolean"}}}"#;
 const STATE_SCHEMA: &str = r#"{"type":"object","title":"finken.OnboardState","properties":{"copter":{"type":"string"},"t":{"type":"number"},"sonar_raw":{"type":"array","items":{"type":"number"},"description":"front, right, back, left, m"},"sonar_filtered":{"type":"array","items":{"type":"number"}},"height_estimate":{"type":"number"},"setpoint_roll":{"type":"number"},"setpoint_pitch":{"type":"number"},"collective":{"type":"number"},"motors":{"type":"array","items":{"type":"number"}}}}"#;
+const SONAR_SCHEMA: &str = r#"{"type":"object","title":"finken.SonarReading","properties":{"copter":{"type":"string"},"t":{"type":"number","description":"world time of the ping, s"},"sonar":{"type":"string"},"metres":{"type":"number"},"source":{"type":"string","description":"own, foreign_direct, foreign_reflection or none"},"emitter":{"type":["string","null"]}}}"#;
 const EVENT_SCHEMA: &str = r#"{"type":"object","title":"finken.Event","properties":{"copter":{"type":"string"},"t":{"type":"number"},"kind":{"type":"string"},"cause":{"type":"string"},"speed":{"type":"number"}}}"#;
 
 fn log_err(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -62,6 +64,7 @@ impl Log {
         let pose = channel("/truth/pose", "finken.Pose", POSE_SCHEMA)?;
         let state = channel("/onboard/state", "finken.OnboardState", STATE_SCHEMA)?;
         let events = channel("/events", "finken.Event", EVENT_SCHEMA)?;
+        let sonar = channel("/sonar/readings", "finken.SonarReading", SONAR_SCHEMA)?;
         let mut meta = BTreeMap::new();
         meta.insert("name".to_string(), scenario_name.to_string());
         meta.insert("seed".to_string(), seed.to_string());
@@ -78,6 +81,7 @@ impl Log {
             pose,
             state,
             events,
+            sonar,
             sequence: 0,
             events_written: 0,
         })
@@ -96,6 +100,30 @@ impl Log {
         self.writer
             .write_to_known_channel(&header, &bytes)
             .map_err(|e| log_err(&self.path, e))
+    }
+
+    /// Writes every sonar reading since the last call, with its truth label, and takes them
+    /// from the copters.
+    pub fn readings(&mut self, sim: &mut Simulation) -> crate::Result<()> {
+        let ids: Vec<String> = sim.copters.iter().map(|c| c.spec.id.clone()).collect();
+        for i in 0..sim.copters.len() {
+            let recs = std::mem::take(&mut sim.copters[i].recent_readings);
+            for r in recs {
+                let emitter = match r.source {
+                    crate::channel::Source::ForeignDirect { copter, .. }
+                    | crate::channel::Source::ForeignReflection { copter, .. } => {
+                        ids.get(copter as usize).cloned()
+                    }
+                    _ => None,
+                };
+                let msg = serde_json::json!({
+                    "copter": ids[i], "t": r.t_s, "sonar": r.sonar.name(), "metres": r.metres,
+                    "source": r.source.kind(), "emitter": emitter,
+                });
+                self.write(self.sonar, r.t_s.max(0.0), &msg)?;
+            }
+        }
+        Ok(())
     }
 
     /// Writes one sample of every copter's pose and onboard state, and new events.

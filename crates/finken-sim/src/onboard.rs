@@ -10,7 +10,7 @@ use finken_core::attitude::{AttitudeGains, AttitudeLoop, Quat, mix};
 use finken_core::battery;
 use finken_core::flight_plan::{FlightPlan, ThrustCommand};
 use finken_core::height::{HeightController, HeightGains, PERIOD_30HZ};
-use finken_core::ir::{IrHeight, metres_to_adc};
+use finken_core::ir::IrHeight;
 use finken_core::mixed_manual;
 use finken_core::repulsion::{PaperRepulsion, VrepRepulsion};
 use finken_core::rng::{NO_SONAR, Purpose, Stream};
@@ -77,8 +77,8 @@ pub struct SensorInput {
     pub attitude: Quat,
     /// Body rates, FRD, rad/s.
     pub rates: [f32; 3],
-    /// The IR sensor's range along the body's down axis, m (None: no return).
-    pub ir_range: Option<f32>,
+    /// The IR sensor's ADC counts.
+    pub ir_counts: f32,
 }
 
 /// One copter's flight software.
@@ -199,7 +199,8 @@ impl Onboard {
         })
     }
 
-    /// Takes the next ping that fires at or before `now_us`, if any.
+    /// Takes the next ping that fires at or before `now_us` on the sonar schedule's clock
+    /// (which counts from the copter's boot), if any.
     pub fn take_due_ping(&mut self, now_us: u64) -> Option<Ping> {
         match &mut self.scheduler {
             Scheduler::Off => None,
@@ -231,10 +232,11 @@ impl Onboard {
         }
     }
 
-    /// Hands over the reading of a ping (metres, as the sensor reports it).
-    pub fn deliver(&mut self, ping: &Ping, metres: f32) {
+    /// Hands over the reading of a ping (metres, as the sensor reports it), which the filters
+    /// see from `available_us` on (the same clock as [`Onboard::step`]).
+    pub fn deliver(&mut self, ping: &Ping, metres: f32, available_us: u64) {
         self.pending.push(Pending {
-            available_us: ping.available_us,
+            available_us,
             sonar: ping.sonar,
             metres,
         });
@@ -297,7 +299,7 @@ impl Onboard {
         }
     }
 
-    /// Runs everything due at `now_us` (copter clock) and the attitude loop for a step of
+    /// Runs everything due at `now_us` (the copter's own clock) and the attitude loop for a step of
     /// `dt` seconds; returns the four motor commands in [0, 1] (NE, SE, SW, NW).
     pub fn step(&mut self, now_us: u64, dt: f32, input: &SensorInput) -> [f32; 4] {
         // Readings that have become available to the filters.
@@ -316,8 +318,7 @@ impl Onboard {
         // 30 Hz: IR and the height loop.
         while self.next_height_k * 1_000_000 / 30 <= now_us {
             self.next_height_k += 1;
-            let counts = input.ir_range.map_or(f32::NAN, metres_to_adc);
-            let z = self.ir.push(counts);
+            let z = self.ir.push(input.ir_counts);
             let cmd = self.plan.step(PERIOD_30HZ, z, BATTERY_V);
             let (on, thrust) = match cmd {
                 ThrustCommand::Off => (false, 0.0),

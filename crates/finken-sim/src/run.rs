@@ -52,6 +52,25 @@ pub struct CopterSummary {
     pub min_wall_distance: f32,
     /// Smallest distance to another copter, m (null alone).
     pub min_copter_distance: Option<f32>,
+    /// Per sonar (front, right, back, left): readings and where they came from.
+    pub sonars: Vec<SonarSummary>,
+}
+
+/// One sonar's readings by source, in the summary.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SonarSummary {
+    /// `front`, `right`, `back` or `left`.
+    pub sonar: &'static str,
+    /// All readings.
+    pub readings: u64,
+    /// Readings won by another sonar's ping (direct or reflected): crosstalk.
+    pub corrupted: u64,
+    /// Of those, direct.
+    pub foreign_direct: u64,
+    /// Of those, reflected off a wall, the floor or the ceiling.
+    pub foreign_reflection: u64,
+    /// Readings with no echo above threshold (765 cm).
+    pub no_echo: u64,
 }
 
 /// The summary of a run (`finken run --json`).
@@ -111,6 +130,20 @@ pub fn summarize(sim: &Simulation, wall: Duration) -> Summary {
                         .min_copter_distance
                         .is_finite()
                         .then_some(c.stats.min_copter_distance),
+                    sonars: finken_core::Sonar::ALL
+                        .iter()
+                        .map(|s| {
+                            let k = c.sonar_counts[s.index()];
+                            SonarSummary {
+                                sonar: s.name(),
+                                readings: k.readings,
+                                corrupted: k.corrupted(),
+                                foreign_direct: k.foreign_direct,
+                                foreign_reflection: k.foreign_reflection,
+                                no_echo: k.none,
+                            }
+                        })
+                        .collect(),
                 }
             })
             .collect(),
@@ -194,6 +227,10 @@ pub fn run(
     while sim.steps() < total && !stop() {
         sim.step();
         if let Some(l) = log.as_mut() {
+            if let Err(e) = l.readings(&mut sim) {
+                result = Err(e);
+                break;
+            }
             while next_sample as f64 / track_hz <= sim.time_s() {
                 next_sample += 1;
                 if let Err(e) = l.sample(&sim) {

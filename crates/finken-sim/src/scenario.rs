@@ -160,7 +160,10 @@ pub enum FilterSpec {
 pub struct SonarSpec {
     /// Whether the sonars ping at all.
     pub enabled: bool,
-    /// How the sonar sees geometry.
+    /// The sensor variant (beam width): `ez3` (MB1232, the FINken's) or `ez4`.
+    pub variant: crate::channel::Variant,
+    /// How the sonar sees its own echoes: `beam` (the piston beam and link budget), `ray`
+    /// (one ray on the axis) or `vrep_cone` (V-REP's proximity cone).
     pub geometry: crate::sonar::GeometryModel,
     /// Gaussian range noise, m: 0.01 (datasheet, about 1 cm) or 0.05 (the paper's simulation).
     pub noise_m: f32,
@@ -170,7 +173,8 @@ impl Default for SonarSpec {
     fn default() -> Self {
         SonarSpec {
             enabled: true,
-            geometry: crate::sonar::GeometryModel::Ray,
+            variant: crate::channel::Variant::Ez3,
+            geometry: crate::sonar::GeometryModel::Beam,
             noise_m: 0.01,
         }
     }
@@ -257,6 +261,16 @@ pub struct CopterSpec {
     /// Turn rate about z while parked, degrees per second.
     #[serde(default)]
     pub turn_deg_s: f32,
+    /// The copter's clock error, ppm (default: drawn from N(0, channel.clock_ppm_sigma)).
+    #[serde(default)]
+    pub clock_ppm: Option<f64>,
+    /// When its firmware booted, ms before the run's start: the phase of its sonar
+    /// schedule (default: drawn uniformly from [0, 1000) ms).
+    #[serde(default)]
+    pub boot_phase_ms: Option<f64>,
+    /// The IR sensor.
+    #[serde(default)]
+    pub ir: crate::ir::IrParams,
 }
 
 impl CopterSpec {
@@ -310,6 +324,9 @@ pub struct Scenario {
     /// Log settings.
     #[serde(default)]
     pub log: LogSpec,
+    /// The acoustic channel.
+    #[serde(default)]
+    pub channel: crate::channel::ChannelParams,
     /// The copters.
     pub copters: Vec<CopterSpec>,
 }
@@ -443,6 +460,38 @@ impl Scenario {
                 "must be positive and at most physics_hz",
             );
         }
+        let ch = &self.channel;
+        let finite = [
+            ch.source_level_db,
+            ch.threshold_db,
+            ch.absorption_db_per_m,
+            ch.target_strength_db,
+            ch.foil_noise_m,
+            ch.foil_noise_range_m,
+        ];
+        if finite.iter().any(|v| !v.is_finite())
+            || !(ch.speed_of_sound > 100.0 && ch.speed_of_sound < 1000.0)
+        {
+            return err(
+                &[key("channel")],
+                "levels must be finite and speed_of_sound between 100 and 1000 m/s",
+            );
+        }
+        if !(ch.source_level_db > ch.threshold_db
+            && ch.absorption_db_per_m >= 0.0
+            && ch.foil_noise_range_m > 0.0)
+        {
+            return err(
+                &[key("channel")],
+                "source_level_db must exceed threshold_db, absorption >= 0, foil_noise_range_m > 0",
+            );
+        }
+        if !(ch.clock_ppm_sigma.is_finite() && ch.clock_ppm_sigma >= 0.0) {
+            return err(
+                &[key("channel"), key("clock_ppm_sigma")],
+                "must be finite and >= 0",
+            );
+        }
         if self.copters.is_empty() {
             return err(
                 &[key("copters")],
@@ -476,6 +525,28 @@ impl Scenario {
                         arena.size[2],
                         c.airframe.radius()
                     ),
+                );
+            }
+            if c.clock_ppm
+                .is_some_and(|v| !(v.is_finite() && v.abs() <= 10_000.0))
+            {
+                return err(
+                    &at("clock_ppm"),
+                    "must be a finite clock error within +-10 000 ppm",
+                );
+            }
+            if c.boot_phase_ms
+                .is_some_and(|v| !(v.is_finite() && (0.0..=1.0e6).contains(&v)))
+            {
+                return err(&at("boot_phase_ms"), "must lie between 0 and 1 000 000 ms");
+            }
+            if !(c.ir.noise_mv.is_finite()
+                && c.ir.noise_mv >= 0.0
+                && (0.0..0.5).contains(&c.ir.gain_spread))
+            {
+                return err(
+                    &at("ir"),
+                    "noise_mv must be >= 0 and gain_spread in [0, 0.5)",
                 );
             }
             if !c.yaw_deg.is_finite() {

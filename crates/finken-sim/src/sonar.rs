@@ -17,8 +17,10 @@ pub const MAX_RANGE: f32 = maxbotix::MAX_CM as f32 / 100.0;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum GeometryModel {
-    /// One ray along the axis.
+    /// The piston beam and link budget of the acoustic channel (model sections 1-2).
     #[default]
+    Beam,
+    /// One ray along the axis.
     Ray,
     /// V-REP's proximity cone: the nearest hit over rays filling a 30 degree cone whose
     /// surface normal is within 45 degrees of the ray (firmware-facts).
@@ -53,7 +55,7 @@ pub fn axis_flu(s: Sonar) -> [f32; 3] {
 }
 
 /// The reading a sonar reports for a true range (None: no echo), with noise draw `k` of its
-/// noise stream: metres in whole centimetres within [0.20, 7.65].
+/// noise stream: metres in whole centimetres within [0.20, 7.65]. No echo reads 7.65 m.
 pub fn report(range: Option<f32>, noise_sigma: f32, noise: &Stream, k: u64) -> f32 {
     let cm = match range {
         None => maxbotix::MAX_CM as f32,

@@ -6,22 +6,23 @@
 //! (seed, copter, sonar, purpose, k); nothing that affects state iterates a hash map.
 
 use finken_core::Sonar;
-use finken_core::attitude::Quat;
-use finken_core::rng::Stream;
+use finken_core::rng::{NO_SONAR, Purpose, Stream};
 use rapier3d::prelude::*;
 
-use crate::arena::{Arena, Surface};
-use crate::copter::{AirframeParams, GRAVITY, Motors, frd_from_flu};
-use crate::onboard::{Onboard, SensorInput};
+use crate::arena::{Arena, Plane, Surface};
+use crate::channel::Emission;
+use crate::copter::{AirframeParams, GRAVITY, Motors};
+use crate::imu::Imu;
+use crate::ir::IrSensor;
+use crate::onboard::Onboard;
 use crate::scenario::{CopterSpec, Mode, Resolved, Start};
+use crate::sensing::{LISTEN_US, OpenWindow, ReadingRecord, SenseContext, SonarCounts};
 use crate::sonar;
 
 /// Thickness of the room's walls, floor and ceiling colliders, m.
 const WALL_THICKNESS: f32 = 0.5;
 /// Distance from the body centre down to the IR sensor and the landing gear, m. \[A\]
 pub const BODY_BOTTOM: f32 = 0.025;
-/// Range of the IR sensor's ray, m (the acceptance window ends at 3 m, firmware-facts).
-const IR_MAX_RANGE: f32 = 3.0;
 /// Impact speed on the floor above which a contact is a crash, m/s. \[A\] 3 m/s: a fall from
 /// about 0.45 m; the flight plan cuts the motors at 0.25 m when landing.
 pub const FLOOR_CRASH_SPEED: f32 = 3.0;
@@ -122,11 +123,34 @@ pub struct Copter {
     pub crash: Option<Crash>,
     /// Tracking statistics.
     pub stats: TrackStats,
-    noise: [Stream; 4],
-    noise_k: [u64; 4],
+    /// Readings per sonar by where they came from.
+    pub sonar_counts: [SonarCounts; 4],
+    /// Readings since the log last took them.
+    pub recent_readings: Vec<ReadingRecord>,
+    /// The clock's rate against world time: 1 + its error.
+    pub clock_scale: f64,
+    /// How long before the run's start the copter booted: its sonar schedule's phase, us.
+    pub boot_us: u64,
+    /// The IMU as telemetry reports it: attitude (roll, pitch, yaw; NED to FRD), body rates
+    /// (FRD, rad/s), specific force (FRD, m/s^2).
+    pub imu_output: [[f32; 3]; 3],
+    pub(crate) noise: [Stream; 4],
+    pub(crate) noise_k: [u64; 4],
     turn_rate: f32,
     yaw: f32,
-    prev_linvel: Vector,
+    pub(crate) prev_linvel: Vector,
+    pub(crate) ka: f32,
+    pub(crate) windows: Vec<OpenWindow>,
+    pub(crate) new_emissions: Vec<Emission>,
+    pub(crate) ir: IrSensor,
+    pub(crate) imu: Imu,
+}
+
+impl Copter {
+    /// Its IR unit's gain (1 +- the spread).
+    pub fn ir_gain(&self) -> f32 {
+        self.ir.gain()
+    }
 }
 
 /// A running simulation.
@@ -142,9 +166,11 @@ pub struct Simulation {
     next_track: u64,
     cones: Vec<[f32; 3]>,
     threads: usize,
+    planes: Vec<Plane>,
+    emissions: Vec<Emission>,
 }
 
-fn vec3(a: [f32; 3]) -> Vector {
+pub(crate) fn vec3(a: [f32; 3]) -> Vector {
     Vector::new(a[0], a[1], a[2])
 }
 
@@ -281,6 +307,16 @@ impl Simulation {
             let collider = world
                 .colliders
                 .insert_with_parent(collider, body, &mut world.bodies);
+            // boot phase and clock error: the copter's own streams
+            let boot = Stream::new(s.seed, index, NO_SONAR, Purpose::BOOT_PHASE);
+            let phase_us = match spec.boot_phase_ms {
+                Some(ms) => (ms * 1000.0).round() as u64,
+                None => boot.up_to(0, 999_999),
+            };
+            let clock = Stream::new(s.seed, index, NO_SONAR, Purpose::CLOCK_ERROR);
+            let ppm = spec
+                .clock_ppm
+                .unwrap_or_else(|| s.channel.clock_ppm_sigma * clock.normal_f32(0) as f64);
             let onboard = Onboard::new(spec, index, s.seed, &airframe, -yaw).map_err(|e| {
                 crate::error::InputError {
                     location: crate::error::Location {
@@ -315,9 +351,22 @@ impl Simulation {
                 turn_rate: spec.turn_deg_s.to_radians(),
                 yaw,
                 prev_linvel: Vector::ZERO,
+                sonar_counts: [SonarCounts::default(); 4],
+                recent_readings: Vec::new(),
+                clock_scale: 1.0 + ppm * 1.0e-6,
+                boot_us: phase_us,
+                imu_output: [[0.0; 3]; 3],
+                ka: spec.sonar.variant.ka(),
+                windows: Vec::new(),
+                new_emissions: Vec::new(),
+                ir: IrSensor::new(spec.ir, s.seed, index),
+                imu: Imu::new(s.seed, index),
             });
         }
+        let planes = resolved.arena.planes();
         Ok(Simulation {
+            planes,
+            emissions: Vec::new(),
             resolved,
             world,
             copters,
@@ -383,11 +432,21 @@ impl Simulation {
         let now_us = self.time_us(self.step);
         let dt = self.dt;
         // 1. Sensing and flight software (reads the world, writes each copter's own state).
+        let centres: Vec<[f32; 3]> = self
+            .copters
+            .iter()
+            .map(|c| self.world.bodies[c.body].translation().to_array())
+            .collect();
         let ctx = SenseContext {
             world: &self.world,
             cones: &self.cones,
             now_us,
             dt,
+            channel: &self.resolved.scenario.channel,
+            planes: &self.planes,
+            emissions: &self.emissions,
+            centres: &centres,
+            arena: &self.resolved.arena,
         };
         if self.threads <= 1 || self.copters.len() < 2 * self.threads {
             for c in &mut self.copters {
@@ -402,6 +461,12 @@ impl Simulation {
                 }
             });
         }
+        // New emissions join the log in copter order; those too old to arrive anywhere leave.
+        for c in &mut self.copters {
+            self.emissions.append(&mut c.new_emissions);
+        }
+        let keep_after = now_us as f64 - 2.0 * LISTEN_US - 20_000.0;
+        self.emissions.retain(|e| e.t_us >= keep_after);
         // 2. Forces.
         let dt = self.dt;
         for c in &mut self.copters {
@@ -546,97 +611,6 @@ impl Simulation {
             }
         }
         h.0
-    }
-}
-
-/// What the sensing stage reads: the world as it was at the start of the step.
-struct SenseContext<'a> {
-    world: &'a PhysicsWorld,
-    cones: &'a [[f32; 3]],
-    now_us: u64,
-    dt: f32,
-}
-
-impl SenseContext<'_> {
-    /// Distance along a ray to the first collider that is not part of `exclude`.
-    fn cast(&self, origin: Vector, dir: Vector, max: f32, exclude: RigidBodyHandle) -> Option<f32> {
-        let filter = QueryFilter::default().exclude_rigid_body(exclude);
-        self.world
-            .cast_ray(&Ray::new(origin, dir), max, true, filter)
-            .map(|(_, toi)| toi)
-    }
-
-    /// The true range a sonar of a copter at `pose` sees, by its geometry model.
-    fn sonar_range(
-        &self,
-        pose: &Pose,
-        s: Sonar,
-        model: sonar::GeometryModel,
-        body: RigidBodyHandle,
-    ) -> Option<f32> {
-        let axis = vec3(sonar::axis_flu(s));
-        let dir = pose.rotation * axis;
-        let origin = pose.translation + dir * sonar::MOUNT_OFFSET;
-        match model {
-            sonar::GeometryModel::Ray => self.cast(origin, dir, sonar::MAX_RANGE, body),
-            sonar::GeometryModel::VrepCone => {
-                // sensor frame: x along the axis, z up in the body, y completing it
-                let up = pose.rotation * Vector::Z;
-                let side = up.cross(dir);
-                let filter = QueryFilter::default().exclude_rigid_body(body);
-                let qp = self.world.query_pipeline_with_filter(filter);
-                let cos_max = sonar::VREP_MAX_NORMAL_ANGLE.cos();
-                self.cones
-                    .iter()
-                    .filter_map(|d| {
-                        let ray_dir = dir * d[0] + side * d[1] + up * d[2];
-                        let (_, hit) = qp.cast_ray_and_get_normal(
-                            &Ray::new(origin, ray_dir),
-                            sonar::MAX_RANGE,
-                            true,
-                        )?;
-                        (hit.normal.dot(-ray_dir) >= cos_max && hit.time_of_impact >= 0.1)
-                            .then_some(hit.time_of_impact)
-                    })
-                    .min_by(f32::total_cmp)
-            }
-        }
-    }
-
-    /// One copter's sensors and flight software for this step.
-    fn sense_and_control(&self, c: &mut Copter) {
-        if c.crash.is_some() {
-            c.commands = [0.0; 4];
-            return;
-        }
-        let body = &self.world.bodies[c.body];
-        let pose = *body.position();
-        let (linvel, angvel) = (body.linvel(), body.angvel());
-        // sonar pings due now: geometry at the firing time (model section 3)
-        while let Some(ping) = c.onboard.take_due_ping(self.now_us) {
-            let range = self.sonar_range(&pose, ping.sonar, c.spec.sonar.geometry, c.body);
-            let s = ping.sonar.index();
-            let reading = sonar::report(range, c.spec.sonar.noise_m, &c.noise[s], c.noise_k[s]);
-            c.noise_k[s] += 1;
-            c.onboard.deliver(&ping, reading);
-        }
-        let down = pose.rotation * Vector::new(0.0, 0.0, -1.0);
-        let ir_origin = pose.translation + down * BODY_BOTTOM;
-        let ir_range = self.cast(ir_origin, down, IR_MAX_RANGE, c.body);
-        let q = pose.rotation;
-        let rates_flu = q.inverse() * angvel;
-        let input = SensorInput {
-            attitude: Quat {
-                w: q.w,
-                x: q.x,
-                y: -q.y,
-                z: -q.z,
-            },
-            rates: frd_from_flu(rates_flu.to_array()),
-            ir_range,
-        };
-        c.commands = c.onboard.step(self.now_us, self.dt, &input);
-        c.prev_linvel = linvel;
     }
 }
 

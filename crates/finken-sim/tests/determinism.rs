@@ -25,9 +25,9 @@ fn hash_of(name: &str, seconds: f64, threads: usize) -> String {
 fn golden_hashes() {
     // (scenario, seconds, hash)
     let golden = [
-        ("sim-2", 5.0, "c5d769b55830db51"),
-        ("lab-boxes", 5.0, "3584394057f77253"),
-        ("lab-takeoff", 20.0, "c1d2aad18b877bf9"),
+        ("sim-2", 5.0, "01c2688d9b095812"),
+        ("lab-boxes", 5.0, "4dae5da00e4ff1e9"),
+        ("lab-takeoff", 20.0, "fa98c8f171ec7939"),
     ];
     let mut wrong = Vec::new();
     for (name, secs, want) in golden {

@@ -8,12 +8,8 @@ mod common;
 use common::{piloted, run_for, scenario};
 use finken_sim::arena::Surface;
 
-#[test]
-fn takes_off_and_hovers_near_the_setpoint() {
-    // The firmware's flight plan: 15 s idle, take-off, height loop at 0.6 m (FINken3 gains).
-    // The real copter hovered at about 0.56 m for a 0.6 m set-point (firmware-facts, flight
-    // log); finken's IR height must settle within 0.55..0.65 m from 30 s on.
-    let r = scenario(
+fn hover_heights(ir: &str) -> (f64, Vec<f32>, finken_sim::Simulation) {
+    let r = scenario(&format!(
         r#"
 name = "hover"
 arena = "finken-lab"
@@ -21,33 +17,76 @@ duration_s = 45.0
 [[copters]]
 id = "c"
 position = [2.0, 1.5]
-behaviour = { kind = "none" }
-"#,
-    );
-    let mut on_ground_until = None;
+behaviour = {{ kind = "none" }}
+ir = {ir}
+"#
+    ));
+    let mut lift = None;
     let mut heights = Vec::new();
     let sim = run_for(r, 45.0, |sim| {
         let z = sim.pose(0).translation.z;
-        if on_ground_until.is_none() && z > 0.1 {
-            on_ground_until = Some(sim.time_s());
+        if lift.is_none() && z > 0.1 {
+            lift = Some(sim.time_s());
         }
         if sim.time_s() >= 30.0 {
-            heights.push(sim.copters[0].onboard.height_estimate());
+            heights.push(z - finken_sim::world::BODY_BOTTOM);
         }
     });
-    let lift = on_ground_until.expect("never took off");
+    (lift.expect("never took off"), heights, sim)
+}
+
+fn mean(v: &[f32]) -> f32 {
+    v.iter().sum::<f32>() / v.len() as f32
+}
+
+#[test]
+fn takes_off_and_hovers_near_the_setpoint() {
+    // The firmware's flight plan: 15 s idle, take-off, height loop at 0.6 m (FINken3 gains).
+    // The real copter hovered at about 0.56 m for a 0.6 m set-point (firmware-facts, flight
+    // log). With an IR unit of exact gain, finken's true height of the IR sensor above the
+    // floor from 30 s on must average within 0.55..0.65 m (finken: about 0.575 m), with its
+    // 5th and 95th percentiles within 0.48..0.70 m: the IR's voltage noise, through the
+    // loop's strong D term (Tv = 2.186 s), moves the copter by several centimetres.
+    let (lift, heights, sim) = hover_heights("{ gain_spread = 0.0 }");
     assert!(
         (15.0..17.0).contains(&lift),
         "took off at {lift} s (flight plan: after 15 s idle)"
     );
-    let (lo, hi) = heights
-        .iter()
-        .fold((f32::MAX, f32::MIN), |(a, b), h| (a.min(*h), b.max(*h)));
+    let mut sorted = heights.clone();
+    sorted.sort_by(f32::total_cmp);
+    let (lo, hi) = (sorted[sorted.len() / 20], sorted[sorted.len() * 19 / 20]);
     assert!(
-        lo >= 0.55 && hi <= 0.65,
-        "IR height from 30 s: {lo:.3}..{hi:.3} m"
+        (0.55..=0.65).contains(&mean(&heights)),
+        "mean height {:.3} m",
+        mean(&heights)
+    );
+    assert!(
+        lo >= 0.48 && hi <= 0.70,
+        "5th..95th percentile from 30 s: {lo:.3}..{hi:.3} m, mean {:.3}",
+        mean(&heights)
     );
     assert!(sim.copters[0].crash.is_none());
+}
+
+#[test]
+fn an_ir_unit_with_a_gain_error_hovers_where_its_reading_says_0_6_m() {
+    // With the default +-10 % unit gain spread the height loop holds the IR's reading at
+    // 0.6 m, so the true height is z* with adc_to_metres(gain x metres_to_adc(z*)) = 0.6.
+    use finken_core::ir::{adc_to_metres, metres_to_adc};
+    let (_, heights, sim) = hover_heights("{ gain_spread = 0.1 }");
+    let gain = sim.copters[0].ir_gain();
+    let z_star = (0..=1000)
+        .map(|i| 0.3 + i as f32 * 0.0006)
+        .min_by(|a, b| {
+            let f = |z: f32| (adc_to_metres(gain * metres_to_adc(z)) - 0.6).abs();
+            f(*a).total_cmp(&f(*b))
+        })
+        .unwrap();
+    assert!(
+        (mean(&heights) - z_star).abs() < 0.03,
+        "gain {gain}: mean {:.3} m, z* {z_star:.3} m",
+        mean(&heights)
+    );
 }
 
 #[test]

@@ -1,0 +1,472 @@
+//! The time-slotted acoustic channel (model sections 1-3): every ping is an emission at its
+//! time; each listening window collects the sonar's own echoes (walls by image sources,
+//! copters as spheres, boxes and obstacles by rays over the beam), direct pings of other
+//! sonars and their first-order reflections off the room's walls, floor and ceiling; the
+//! earliest arrival above the detection threshold is the reading.
+//!
+//! Geometry is frozen at the firing time (the receiver's pose then; each emitter's pose at
+//! its own firing time). A window is evaluated once it has closed, so every emission that can
+//! arrive in it is known. Candidates are ordered by (arrival time, emitter copter, emitter
+//! sonar), so the result does not depend on evaluation order.
+
+use serde::{Deserialize, Serialize};
+
+use crate::arena::{Material, Plane, Surface};
+
+/// Parameters of the channel; defaults from the model document (section 2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ChannelParams {
+    /// Foreign pings and their reflections reach other sonars. Off: sonars hear only their
+    /// own echoes (geometry only, as V-REP).
+    pub enabled: bool,
+    /// Source level, dB re 20 uPa at 1 m. \[A\] 110.
+    pub source_level_db: f32,
+    /// Detection threshold, dB. \[A\] 65: a normal-incidence wall at 7.65 m is just detected.
+    pub threshold_db: f32,
+    /// Air absorption at 42 kHz, dB/m (1.39 at 20 C, 50 % RH; ISO 9613-1 extrapolated).
+    pub absorption_db_per_m: f32,
+    /// A copter's target strength, dB (a sphere of radius 0.1 m: -26 dB).
+    pub target_strength_db: f32,
+    /// Speed of sound, m/s (343.2 at 20 C).
+    pub speed_of_sound: f32,
+    /// First-order reflections of foreign pings off the room's planes.
+    pub reflections: bool,
+    /// Extra range noise from foil curtains moving in a copter's airflow, m, at the wall;
+    /// it fades linearly to 0 at `foil_noise_range_m`. \[A\] 0.03 m within 1 m (paper, Exp. 3:
+    /// the foils "move once a copter is in their vicinity").
+    pub foil_noise_m: f32,
+    /// Distance from a foil wall within which the foil noise acts, m.
+    pub foil_noise_range_m: f32,
+    /// Standard deviation of the copters' clock errors, ppm. \[A\] 20 ppm (crystal).
+    pub clock_ppm_sigma: f64,
+}
+
+impl Default for ChannelParams {
+    fn default() -> Self {
+        ChannelParams {
+            enabled: true,
+            source_level_db: 110.0,
+            threshold_db: 65.0,
+            absorption_db_per_m: 1.39,
+            target_strength_db: -26.0,
+            speed_of_sound: 343.2,
+            reflections: true,
+            foil_noise_m: 0.03,
+            foil_noise_range_m: 1.0,
+            clock_ppm_sigma: 20.0,
+        }
+    }
+}
+
+/// The sonar variant, which sets the beam (model section 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Variant {
+    /// MB1232 (I2CXL-MaxSonar-EZ3), the FINken's: piston radius 8 mm, -6 dB at 21 degrees.
+    #[default]
+    Ez3,
+    /// MB1242 (EZ4), narrower: piston radius 10 mm, -6 dB at 17 degrees.
+    Ez4,
+}
+
+/// Wavelength at 42 kHz, m (model section 1).
+pub const WAVELENGTH: f32 = 0.0082;
+/// Directivity below this is cut off (a baffled piston radiates nothing backwards; its
+/// sidelobes are tiny), dB. \[A\]
+pub const DIRECTIVITY_FLOOR_DB: f32 = -40.0;
+/// A copter as an acoustic target: a sphere of this radius around its centre, m.
+pub const TARGET_RADIUS: f32 = 0.1;
+
+impl Variant {
+    /// The piston's k a (2 pi a / lambda).
+    pub fn ka(self) -> f32 {
+        let a = match self {
+            Variant::Ez3 => 0.008,
+            Variant::Ez4 => 0.010,
+        };
+        core::f32::consts::TAU * a / WAVELENGTH
+    }
+}
+
+/// One-way directivity of a circular piston, dB: `10 log10 [2 J1(ka sin t) / (ka sin t)]^2`
+/// at `cos t` off the axis, floored, and the floor behind the baffle.
+pub fn directivity_db(ka: f32, cos_theta: f32) -> f32 {
+    if cos_theta.is_nan() || cos_theta <= 0.0 {
+        return DIRECTIVITY_FLOOR_DB;
+    }
+    let sin = (1.0 - cos_theta.min(1.0) * cos_theta.min(1.0))
+        .max(0.0)
+        .sqrt();
+    let x = ka * sin;
+    if x < 1.0e-4 {
+        return 0.0;
+    }
+    let d = 2.0 * libm::j1f(x) / x;
+    (10.0 * (d * d).max(1.0e-12).log10()).max(DIRECTIVITY_FLOOR_DB)
+}
+
+impl ChannelParams {
+    /// Transmission loss over `r` metres, dB: `20 log10 r + alpha r` (r at least 1 cm).
+    pub fn tl(&self, r: f32) -> f32 {
+        let r = r.max(0.01);
+        20.0 * r.log10() + self.absorption_db_per_m * r
+    }
+
+    /// Reflection loss of a material, dB. \[A\] hard 0, foil 1, net 12.
+    pub fn material_loss(&self, m: Material) -> f32 {
+        match m {
+            Material::Hard => 0.0,
+            Material::Foil => 1.0,
+            Material::Net => 12.0,
+        }
+    }
+
+    /// Microseconds for sound to travel `r` metres.
+    pub fn flight_us(&self, r: f32) -> f64 {
+        r as f64 / self.speed_of_sound as f64 * 1.0e6
+    }
+
+    /// The longest path a sound can travel and still be detected: where the source level
+    /// minus the transmission loss meets the threshold (15.3 m with the defaults).
+    pub fn max_path(&self) -> f32 {
+        let budget = self.source_level_db - self.threshold_db;
+        // solve 20 log10 r + a r = budget by bisection (monotonic)
+        let (mut lo, mut hi) = (0.01f32, 1000.0f32);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if self.tl(mid) > budget {
+                hi = mid
+            } else {
+                lo = mid
+            }
+        }
+        lo
+    }
+}
+
+/// Where a reading came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Source {
+    /// The sonar's own echo (a wall, the floor, an obstacle or a copter).
+    Own,
+    /// Another sonar's ping, heard directly.
+    ForeignDirect {
+        /// The emitting copter's index.
+        copter: u32,
+        /// The emitting sonar.
+        sonar: u8,
+    },
+    /// Another sonar's ping after one reflection off a wall, the floor or the ceiling.
+    ForeignReflection {
+        /// The emitting copter's index.
+        copter: u32,
+        /// The emitting sonar.
+        sonar: u8,
+    },
+    /// Nothing above the threshold: the sensor reports its maximum.
+    None,
+}
+
+impl Source {
+    /// Whether the reading is corrupted by crosstalk.
+    pub fn is_foreign(&self) -> bool {
+        matches!(
+            self,
+            Source::ForeignDirect { .. } | Source::ForeignReflection { .. }
+        )
+    }
+
+    /// A short name: `own`, `foreign_direct`, `foreign_reflection`, `none`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Source::Own => "own",
+            Source::ForeignDirect { .. } => "foreign_direct",
+            Source::ForeignReflection { .. } => "foreign_reflection",
+            Source::None => "none",
+        }
+    }
+}
+
+/// A candidate arrival in a listening window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arrival {
+    /// Microseconds after the window's ping.
+    pub delay_us: f64,
+    /// Level, dB.
+    pub level_db: f32,
+    /// Its source.
+    pub source: Source,
+    /// The surface that echoed it (own echoes), for foil noise.
+    pub surface: Option<Surface>,
+}
+
+impl Arrival {
+    /// Ordering key: time, then emitter, so ties resolve the same way on every run.
+    fn key(&self) -> (f64, u32, u8) {
+        match self.source {
+            Source::ForeignDirect { copter, sonar }
+            | Source::ForeignReflection { copter, sonar } => (self.delay_us, copter, sonar),
+            _ => (self.delay_us, u32::MAX, u8::MAX),
+        }
+    }
+
+    /// The earlier of two arrivals (by time, then emitter).
+    pub fn earliest(a: Option<Arrival>, b: Arrival) -> Option<Arrival> {
+        match a {
+            Some(x) if x.key().partial_cmp(&b.key()) != Some(core::cmp::Ordering::Greater) => {
+                Some(x)
+            }
+            _ => Some(b),
+        }
+    }
+}
+
+/// A ping in the air.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Emission {
+    /// World time of the ping, us.
+    pub t_us: f64,
+    /// Emitting copter.
+    pub copter: u32,
+    /// Emitting sonar.
+    pub sonar: u8,
+    /// Transducer position, world.
+    pub pos: [f32; 3],
+    /// Beam axis, world, unit.
+    pub axis: [f32; 3],
+    /// The piston's k a.
+    pub ka: f32,
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn norm(a: [f32; 3]) -> f32 {
+    dot(a, a).sqrt()
+}
+
+fn reflect_point(p: [f32; 3], plane: &Plane) -> [f32; 3] {
+    let d = dot(plane.normal, p) - plane.offset;
+    [
+        p[0] - 2.0 * d * plane.normal[0],
+        p[1] - 2.0 * d * plane.normal[1],
+        p[2] - 2.0 * d * plane.normal[2],
+    ]
+}
+
+fn reflect_dir(v: [f32; 3], plane: &Plane) -> [f32; 3] {
+    let d = dot(plane.normal, v);
+    [
+        v[0] - 2.0 * d * plane.normal[0],
+        v[1] - 2.0 * d * plane.normal[1],
+        v[2] - 2.0 * d * plane.normal[2],
+    ]
+}
+
+/// The receiving side of a window: where the sonar was and where it looked when it pinged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Receiver {
+    /// Receiving copter.
+    pub copter: u32,
+    /// Receiving sonar.
+    pub sonar: u8,
+    /// World time of its ping, us.
+    pub t_us: f64,
+    /// Transducer position.
+    pub pos: [f32; 3],
+    /// Beam axis, unit.
+    pub axis: [f32; 3],
+    /// The piston's k a.
+    pub ka: f32,
+}
+
+impl ChannelParams {
+    /// The wall echo of a room plane by its image source (None if below threshold or the
+    /// sonar is behind the plane).
+    pub fn plane_echo(&self, r: &Receiver, plane: &Plane) -> Option<Arrival> {
+        let range = dot(plane.normal, r.pos) - plane.offset;
+        if range <= 0.0 {
+            return None;
+        }
+        let to_wall = [-plane.normal[0], -plane.normal[1], -plane.normal[2]];
+        let level = self.source_level_db + 2.0 * directivity_db(r.ka, dot(r.axis, to_wall))
+            - self.tl(2.0 * range)
+            - self.material_loss(plane.material);
+        (level >= self.threshold_db).then_some(Arrival {
+            delay_us: self.flight_us(2.0 * range),
+            level_db: level,
+            source: Source::Own,
+            surface: Some(plane.surface),
+        })
+    }
+
+    /// The echo off another copter, a sphere at `centre`.
+    pub fn copter_echo(&self, r: &Receiver, centre: [f32; 3], index: u32) -> Option<Arrival> {
+        let v = sub(centre, r.pos);
+        let d = norm(v);
+        let range = (d - TARGET_RADIUS).max(0.01);
+        let cos = dot(r.axis, v) / d.max(1e-6);
+        let level = self.source_level_db + 2.0 * directivity_db(r.ka, cos) - 2.0 * self.tl(range)
+            + self.target_strength_db;
+        (level >= self.threshold_db).then_some(Arrival {
+            delay_us: self.flight_us(2.0 * range),
+            level_db: level,
+            source: Source::Own,
+            surface: Some(Surface::Copter(index)),
+        })
+    }
+
+    /// The echo of a surface hit by a ray of the beam at `range`, `cos_incidence` from its
+    /// normal, `cos_off_axis` from the beam axis: specular only within 10 degrees of normal
+    /// incidence \[A\].
+    pub fn ray_echo(
+        &self,
+        r: &Receiver,
+        range: f32,
+        cos_off_axis: f32,
+        cos_incidence: f32,
+        surface: Surface,
+        material: Material,
+    ) -> Option<Arrival> {
+        if cos_incidence < SPECULAR_COS {
+            return None;
+        }
+        let level = self.source_level_db + 2.0 * directivity_db(r.ka, cos_off_axis)
+            - self.tl(2.0 * range)
+            - self.material_loss(material);
+        (level >= self.threshold_db).then_some(Arrival {
+            delay_us: self.flight_us(2.0 * range),
+            level_db: level,
+            source: Source::Own,
+            surface: Some(surface),
+        })
+    }
+
+    /// A foreign emission heard directly, if it arrives inside the window and above the
+    /// threshold. `clear` tells whether the line of sight is free.
+    pub fn direct(
+        &self,
+        r: &Receiver,
+        e: &Emission,
+        clear: &dyn Fn([f32; 3], [f32; 3]) -> bool,
+    ) -> Option<Arrival> {
+        let v = sub(e.pos, r.pos);
+        let d = norm(v);
+        if d > self.max_path() {
+            return None;
+        }
+        let delay = e.t_us + self.flight_us(d) - r.t_us;
+        if !in_window(delay) {
+            return None;
+        }
+        let cos_rx = dot(r.axis, v) / d.max(1e-6);
+        let cos_tx = -dot(e.axis, v) / d.max(1e-6);
+        let level =
+            self.source_level_db + directivity_db(e.ka, cos_tx) + directivity_db(r.ka, cos_rx)
+                - self.tl(d);
+        (level >= self.threshold_db && clear(r.pos, e.pos)).then_some(Arrival {
+            delay_us: delay,
+            level_db: level,
+            source: Source::ForeignDirect {
+                copter: e.copter,
+                sonar: e.sonar,
+            },
+            surface: None,
+        })
+    }
+
+    /// A foreign emission after one reflection off `plane` (image source).
+    pub fn reflected(&self, r: &Receiver, e: &Emission, plane: &Plane) -> Option<Arrival> {
+        // both must be in front of the plane
+        if dot(plane.normal, e.pos) - plane.offset <= 0.0
+            || dot(plane.normal, r.pos) - plane.offset <= 0.0
+        {
+            return None;
+        }
+        let img = reflect_point(e.pos, plane);
+        let img_axis = reflect_dir(e.axis, plane);
+        let v = sub(img, r.pos);
+        let d = norm(v);
+        if d > self.max_path() {
+            return None;
+        }
+        let delay = e.t_us + self.flight_us(d) - r.t_us;
+        if !in_window(delay) {
+            return None;
+        }
+        let cos_rx = dot(r.axis, v) / d.max(1e-6);
+        let cos_tx = -dot(img_axis, v) / d.max(1e-6);
+        let level =
+            self.source_level_db + directivity_db(e.ka, cos_tx) + directivity_db(r.ka, cos_rx)
+                - self.tl(d)
+                - self.material_loss(plane.material);
+        (level >= self.threshold_db).then_some(Arrival {
+            delay_us: delay,
+            level_db: level,
+            source: Source::ForeignReflection {
+                copter: e.copter,
+                sonar: e.sonar,
+            },
+            surface: Some(plane.surface),
+        })
+    }
+}
+
+/// Distance from a point to a room plane (positive inside the room).
+pub fn plane_distance(plane: &Plane, p: [f32; 3]) -> f32 {
+    dot(plane.normal, p) - plane.offset
+}
+
+/// Cosine of the largest incidence angle at which a surface hit by a beam ray echoes back
+/// (10 degrees). \[A\]
+pub const SPECULAR_COS: f32 = 0.984_807_8;
+
+/// Whether a delay after the ping lies in the listening window [t_blank, t_max].
+pub fn in_window(delay_us: f64) -> bool {
+    use finken_core::sonar::maxbotix::{BLANK_US, LISTEN_WINDOW_US};
+    delay_us >= BLANK_US as f64 && delay_us <= LISTEN_WINDOW_US as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn piston_beam_widths_match_the_model() {
+        // model section 1: a = 8 mm: -6 dB at 21 degrees, -20 dB at 34 degrees (one way);
+        // a = 10 mm: 17 / 27 degrees
+        let at = |ka: f32, deg: f32| directivity_db(ka, deg.to_radians().cos());
+        let ez3 = Variant::Ez3.ka();
+        assert!((at(ez3, 21.0) + 6.0).abs() < 0.6, "{}", at(ez3, 21.0));
+        assert!((at(ez3, 34.0) + 20.0).abs() < 2.0, "{}", at(ez3, 34.0));
+        let ez4 = Variant::Ez4.ka();
+        assert!((at(ez4, 17.0) + 6.0).abs() < 0.6, "{}", at(ez4, 17.0));
+        assert!((at(ez4, 27.0) + 20.0).abs() < 2.0, "{}", at(ez4, 27.0));
+        assert_eq!(at(ez3, 0.0), 0.0);
+        assert_eq!(at(ez3, 120.0), DIRECTIVITY_FLOOR_DB);
+    }
+
+    #[test]
+    fn link_budget_margins_match_the_model() {
+        // model section 2 [C]: a direct foreign ping is +44 dB at 1 m, +36 dB at 2 m, +16 at
+        // 8 m; a copter echo +16 dB at 1 m, +1 dB at 2 m; a wall at 7.65 m is just detected.
+        let c = ChannelParams::default();
+        let direct = |d: f32| c.source_level_db - c.tl(d) - c.threshold_db;
+        assert!((direct(1.0) - 43.6).abs() < 0.5, "{}", direct(1.0));
+        assert!((direct(2.0) - 36.2).abs() < 0.5, "{}", direct(2.0));
+        assert!((direct(8.0) - 15.8).abs() < 0.5, "{}", direct(8.0));
+        let echo =
+            |r: f32| c.source_level_db - 2.0 * c.tl(r) + c.target_strength_db - c.threshold_db;
+        assert!((echo(1.0) - 16.2).abs() < 0.5, "{}", echo(1.0));
+        assert!((echo(2.0) - 1.3).abs() < 0.5, "{}", echo(2.0));
+        let wall = c.source_level_db - c.tl(2.0 * 7.65) - c.threshold_db;
+        assert!(wall.abs() < 0.3, "{wall}");
+        assert!((c.max_path() - 15.3).abs() < 0.2, "{}", c.max_path());
+    }
+}

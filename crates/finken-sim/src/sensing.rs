@@ -1,0 +1,438 @@
+//! The sensing stage of a step: for each copter, the sonar windows that closed, the pings
+//! that fire, the IR sensor and the IMU, then its flight software. It reads the world as it
+//! was at the start of the step and writes only the copter it works on, so copters can be
+//! processed on any number of threads with bit-identical results.
+
+use finken_core::Sonar;
+use finken_core::attitude::Quat;
+use finken_core::schedule::Ping;
+use rapier3d::prelude::*;
+
+use crate::arena::{Arena, Material, Plane, Surface};
+use crate::channel::{self, Arrival, ChannelParams, Emission, Receiver, Source};
+use crate::copter::{GRAVITY, frd_from_flu};
+use crate::onboard::SensorInput;
+use crate::sonar::{self, GeometryModel};
+use crate::world::{BODY_BOTTOM, Copter, vec3};
+
+/// The listening window's length, us.
+pub const LISTEN_US: f64 = finken_core::sonar::maxbotix::LISTEN_WINDOW_US as f64;
+/// Range of the IR sensor's ray, m (the acceptance window ends at 3 m, firmware-facts).
+const IR_MAX_RANGE: f32 = 3.0;
+
+/// Counts of one sonar's readings by source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SonarCounts {
+    /// All readings.
+    pub readings: u64,
+    /// Won by the sonar's own echo.
+    pub own: u64,
+    /// Won by another sonar's direct ping.
+    pub foreign_direct: u64,
+    /// Won by another sonar's ping reflected off a wall, the floor or the ceiling.
+    pub foreign_reflection: u64,
+    /// No echo above threshold (reads 7.65 m).
+    pub none: u64,
+}
+
+impl SonarCounts {
+    fn add(&mut self, s: Source) {
+        self.readings += 1;
+        match s {
+            Source::Own => self.own += 1,
+            Source::ForeignDirect { .. } => self.foreign_direct += 1,
+            Source::ForeignReflection { .. } => self.foreign_reflection += 1,
+            Source::None => self.none += 1,
+        }
+    }
+
+    /// Readings corrupted by crosstalk.
+    pub fn corrupted(&self) -> u64 {
+        self.foreign_direct + self.foreign_reflection
+    }
+}
+
+/// One reading with its truth, for the log and for analysis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReadingRecord {
+    /// World time of the ping, s.
+    pub t_s: f64,
+    /// The sonar.
+    pub sonar: Sonar,
+    /// What the sensor reported, m.
+    pub metres: f32,
+    /// What won the window.
+    pub source: Source,
+}
+
+/// A listening window that has not closed yet.
+#[derive(Debug, Clone, Copy)]
+pub struct OpenWindow {
+    ping: Ping,
+    receiver: Receiver,
+    own: Option<Arrival>,
+    close_us: f64,
+    wall_distance: f32,
+}
+
+impl Copter {
+    /// The sonar schedule's clock at world time `world_us`: it counts from the copter's boot,
+    /// at the copter's own rate.
+    pub fn sonar_clock_us(&self, world_us: u64) -> u64 {
+        (world_us as f64 / self.clock_scale).floor() as u64 + self.boot_us
+    }
+
+    /// World time of a time on the sonar schedule's clock, us (negative before the start).
+    pub fn world_time_us(&self, sonar_us: u64) -> f64 {
+        (sonar_us as f64 - self.boot_us as f64) * self.clock_scale
+    }
+}
+
+/// What the sensing stage reads: the world as it was at the start of the step.
+pub struct SenseContext<'a> {
+    /// The physics world.
+    pub world: &'a PhysicsWorld,
+    /// Ray directions of a V-REP cone / the beam.
+    pub cones: &'a [[f32; 3]],
+    /// World time, us.
+    pub now_us: u64,
+    /// Physics step, s.
+    pub dt: f32,
+    /// Channel parameters.
+    pub channel: &'a ChannelParams,
+    /// The room's planes.
+    pub planes: &'a [Plane],
+    /// Recent emissions, all copters.
+    pub emissions: &'a [Emission],
+    /// Every copter's centre at the start of the step.
+    pub centres: &'a [[f32; 3]],
+    /// The arena.
+    pub arena: &'a Arena,
+}
+
+const NO_ECHO: Arrival = Arrival {
+    delay_us: f64::INFINITY,
+    level_db: f32::NEG_INFINITY,
+    source: Source::None,
+    surface: None,
+};
+
+impl SenseContext<'_> {
+    /// Distance along a ray to the first collider that is not part of `exclude`.
+    fn cast(&self, origin: Vector, dir: Vector, max: f32, exclude: RigidBodyHandle) -> Option<f32> {
+        let filter = QueryFilter::default().exclude_rigid_body(exclude);
+        self.world
+            .cast_ray(&Ray::new(origin, dir), max, true, filter)
+            .map(|(_, toi)| toi)
+    }
+
+    /// The range a geometry-only sonar reports (`ray`, `vrep_cone`; `beam` casts its axis).
+    fn geometric_range(
+        &self,
+        origin: Vector,
+        dir: Vector,
+        up: Vector,
+        model: GeometryModel,
+        body: RigidBodyHandle,
+    ) -> Option<f32> {
+        match model {
+            GeometryModel::Ray | GeometryModel::Beam => {
+                self.cast(origin, dir, sonar::MAX_RANGE, body)
+            }
+            GeometryModel::VrepCone => {
+                let side = up.cross(dir);
+                let filter = QueryFilter::default().exclude_rigid_body(body);
+                let qp = self.world.query_pipeline_with_filter(filter);
+                let cos_max = sonar::VREP_MAX_NORMAL_ANGLE.cos();
+                self.cones
+                    .iter()
+                    .filter_map(|d| {
+                        let ray_dir = dir * d[0] + side * d[1] + up * d[2];
+                        let (_, hit) = qp.cast_ray_and_get_normal(
+                            &Ray::new(origin, ray_dir),
+                            sonar::MAX_RANGE,
+                            true,
+                        )?;
+                        (hit.normal.dot(-ray_dir) >= cos_max && hit.time_of_impact >= 0.1)
+                            .then_some(hit.time_of_impact)
+                    })
+                    .min_by(f32::total_cmp)
+            }
+        }
+    }
+
+    /// Whether the straight line from `a` to `b` is clear, ignoring `own` and the copter
+    /// `target` (if any).
+    fn clear(&self, a: Vector, b: Vector, own: RigidBodyHandle, target: Option<u32>) -> bool {
+        let v = b - a;
+        let d = v.length();
+        if d < 1e-4 {
+            return true;
+        }
+        let filter = QueryFilter::default().exclude_rigid_body(own);
+        match self.world.cast_ray(&Ray::new(a, v / d), d, true, filter) {
+            None => true,
+            Some((h, toi)) => {
+                toi >= d - 0.02
+                    || self.world.colliders.get(h).is_some_and(|co| {
+                        target.is_some_and(|t| {
+                            Surface::from_user_data(co.user_data) == Surface::Copter(t)
+                        })
+                    })
+            }
+        }
+    }
+
+    /// The sonar's own echo by the beam: the room's planes by image sources, other copters
+    /// as spheres, boxes and obstacles by rays over the beam; the earliest above threshold.
+    fn own_echo(&self, c: &Copter, r: &Receiver, up: Vector) -> Option<Arrival> {
+        let ch = self.channel;
+        let pos = vec3(r.pos);
+        let mut best: Option<Arrival> = None;
+        for plane in self.planes {
+            if let Some(a) = ch.plane_echo(r, plane) {
+                let range = channel::plane_distance(plane, r.pos);
+                let foot = pos - vec3(plane.normal) * range;
+                if self.clear(pos, foot, c.body, None) {
+                    best = Arrival::earliest(best, a);
+                }
+            }
+        }
+        let reach = sonar::MAX_RANGE + channel::TARGET_RADIUS;
+        for (j, centre) in self.centres.iter().enumerate() {
+            if j == c.index as usize {
+                continue;
+            }
+            let d = [
+                centre[0] - r.pos[0],
+                centre[1] - r.pos[1],
+                centre[2] - r.pos[2],
+            ];
+            if d.iter().any(|v| v.abs() > reach) {
+                continue;
+            }
+            if let Some(a) = ch.copter_echo(r, *centre, j as u32)
+                && self.clear(pos, vec3(*centre), c.body, Some(j as u32))
+            {
+                best = Arrival::earliest(best, a);
+            }
+        }
+        if !(self.arena.boxes.is_empty() && self.arena.obstacles.is_empty()) {
+            let axis = vec3(r.axis);
+            let side = up.cross(axis).normalize_or_zero();
+            let up = axis.cross(side);
+            let filter = QueryFilter::default().exclude_rigid_body(c.body);
+            let qp = self.world.query_pipeline_with_filter(filter);
+            for d in self.cones {
+                let dir = axis * d[0] + side * d[1] + up * d[2];
+                let Some((h, hit)) =
+                    qp.cast_ray_and_get_normal(&Ray::new(pos, dir), sonar::MAX_RANGE, true)
+                else {
+                    continue;
+                };
+                let Some(co) = self.world.colliders.get(h) else {
+                    continue;
+                };
+                let surface = Surface::from_user_data(co.user_data);
+                let material = match surface {
+                    Surface::Box(i) => self.arena.boxes.get(i as usize).map(|b| b.material),
+                    Surface::Obstacle(i) => {
+                        self.arena.obstacles.get(i as usize).map(|o| o.material)
+                    }
+                    _ => None,
+                };
+                let Some(material) = material else { continue };
+                let cos_incidence = hit.normal.dot(-dir);
+                if let Some(a) = ch.ray_echo(
+                    r,
+                    hit.time_of_impact,
+                    d[0],
+                    cos_incidence,
+                    surface,
+                    material,
+                ) {
+                    best = Arrival::earliest(best, a);
+                }
+            }
+        }
+        best
+    }
+
+    /// Closes a window: its own echo against every foreign emission that can arrive in it.
+    fn close_window(&self, c: &Copter, w: &OpenWindow) -> Arrival {
+        let ch = self.channel;
+        let mut best = w.own;
+        if ch.enabled {
+            for e in self.emissions {
+                if e.copter == w.receiver.copter && e.sonar == w.receiver.sonar {
+                    continue;
+                }
+                if (e.t_us - w.receiver.t_us).abs() > LISTEN_US {
+                    continue;
+                }
+                let target = Some(e.copter);
+                let clear = |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.body, target);
+                if let Some(a) = ch.direct(&w.receiver, e, &clear) {
+                    best = Arrival::earliest(best, a);
+                }
+                if ch.reflections {
+                    for plane in self.planes {
+                        if let Some(a) = ch.reflected(&w.receiver, e, plane) {
+                            best = Arrival::earliest(best, a);
+                        }
+                    }
+                }
+            }
+        }
+        best.unwrap_or(NO_ECHO)
+    }
+
+    /// The reading a sonar reports for the winning arrival: range, noise, foil noise.
+    fn reading(&self, c: &mut Copter, sonar_index: usize, a: &Arrival, wall_distance: f32) -> f32 {
+        let ch = self.channel;
+        let range = a
+            .delay_us
+            .is_finite()
+            .then(|| (a.delay_us * 1e-6 * ch.speed_of_sound as f64 / 2.0) as f32);
+        let foil = match a.surface {
+            Some(s)
+                if self
+                    .planes
+                    .iter()
+                    .any(|p| p.surface == s && p.material == Material::Foil) =>
+            {
+                ch.foil_noise_m * (1.0 - wall_distance / ch.foil_noise_range_m).max(0.0)
+            }
+            _ => 0.0,
+        };
+        let sigma = (c.spec.sonar.noise_m.powi(2) + foil * foil).sqrt();
+        let out = sonar::report(range, sigma, &c.noise[sonar_index], c.noise_k[sonar_index]);
+        c.noise_k[sonar_index] += 1;
+        out
+    }
+
+    fn record(&self, c: &mut Copter, ping: &Ping, t_us: f64, winner: &Arrival, wall_distance: f32) {
+        let s = ping.sonar.index();
+        let metres = self.reading(c, s, winner, wall_distance);
+        c.sonar_counts[s].add(winner.source);
+        c.recent_readings.push(ReadingRecord {
+            t_s: t_us * 1e-6,
+            sonar: ping.sonar,
+            metres,
+            source: winner.source,
+        });
+        let available = c.world_time_us(ping.available_us).max(0.0) as u64;
+        c.onboard.deliver(ping, metres, available);
+    }
+
+    /// One copter's sensors and flight software for this step.
+    pub fn sense_and_control(&self, c: &mut Copter) {
+        if c.crash.is_some() {
+            c.commands = [0.0; 4];
+            return;
+        }
+        let body = &self.world.bodies[c.body];
+        let pose = *body.position();
+        let (linvel, angvel) = (body.linvel(), body.angvel());
+        let sonar_now = c.sonar_clock_us(self.now_us);
+        let dt_us = self.dt as f64 * 1.0e6;
+        // Windows that closed before this step: every emission that can reach them is known.
+        let mut i = 0;
+        while i < c.windows.len() {
+            if c.windows[i].close_us + dt_us <= self.now_us as f64 {
+                let w = c.windows.remove(i);
+                let winner = self.close_window(c, &w);
+                self.record(c, &w.ping, w.receiver.t_us, &winner, w.wall_distance);
+            } else {
+                i += 1;
+            }
+        }
+        // Pings due now: geometry frozen at the firing time (model section 3).
+        let up = pose.rotation * Vector::Z;
+        while let Some(ping) = c.onboard.take_due_ping(sonar_now) {
+            if ping.fire_us < c.boot_us {
+                continue; // fired before the run began
+            }
+            let s = ping.sonar.index();
+            let dir = pose.rotation * vec3(sonar::axis_flu(ping.sonar));
+            let origin = pose.translation + dir * sonar::MOUNT_OFFSET;
+            let t_us = c.world_time_us(ping.fire_us);
+            let receiver = Receiver {
+                copter: c.index,
+                sonar: s as u8,
+                t_us,
+                pos: origin.to_array(),
+                axis: dir.to_array(),
+                ka: c.ka,
+            };
+            let wall_distance = self
+                .planes
+                .iter()
+                .map(|p| channel::plane_distance(p, receiver.pos))
+                .fold(f32::INFINITY, f32::min);
+            let geometry = c.spec.sonar.geometry;
+            let own = match geometry {
+                GeometryModel::Beam => self.own_echo(c, &receiver, up),
+                g => self
+                    .geometric_range(origin, dir, up, g, c.body)
+                    .map(|r| Arrival {
+                        delay_us: self.channel.flight_us(2.0 * r),
+                        level_db: f32::INFINITY,
+                        source: Source::Own,
+                        surface: None,
+                    }),
+            };
+            if !self.channel.enabled {
+                // no crosstalk: the reading needs nothing but the own echo
+                self.record(c, &ping, t_us, &own.unwrap_or(NO_ECHO), wall_distance);
+                continue;
+            }
+            c.new_emissions.push(Emission {
+                t_us,
+                copter: c.index,
+                sonar: s as u8,
+                pos: receiver.pos,
+                axis: receiver.axis,
+                ka: c.ka,
+            });
+            c.windows.push(OpenWindow {
+                ping,
+                receiver,
+                own,
+                close_us: t_us + LISTEN_US,
+                wall_distance,
+            });
+        }
+        // IR
+        let down = -up;
+        let ir_origin = pose.translation + down * BODY_BOTTOM;
+        let ir_range = self.cast(ir_origin, down, IR_MAX_RANGE, c.body);
+        let ir_counts = c.ir.read(self.now_us, ir_range);
+        // IMU
+        let q = pose.rotation;
+        let rates_flu = q.inverse() * angvel;
+        let attitude = Quat {
+            w: q.w,
+            x: q.x,
+            y: -q.y,
+            z: -q.z,
+        };
+        let rates = c
+            .imu
+            .noisy(frd_from_flu(rates_flu.to_array()), crate::imu::RATE_NOISE);
+        let accel_world = (linvel - c.prev_linvel) / self.dt - Vector::new(0.0, 0.0, -GRAVITY);
+        let accel = c.imu.noisy(
+            frd_from_flu((q.inverse() * accel_world).to_array()),
+            crate::imu::ACCEL_NOISE,
+        );
+        let euler = c.imu.noisy(attitude.to_euler(), crate::imu::ATTITUDE_NOISE);
+        c.imu_output = [euler, rates, accel];
+        let input = SensorInput {
+            attitude: Quat::from_euler(euler[0], euler[1], euler[2]),
+            rates,
+            ir_counts,
+        };
+        c.commands = c.onboard.step(self.now_us, self.dt, &input);
+        c.prev_linvel = linvel;
+    }
+}
