@@ -77,12 +77,10 @@ typedef uint8_t FinkenSonar;
 typedef struct FinkenPdParams {
   // Proportional gain, degrees per metre (V-REP: 2).
   float kp;
-  // Derivative gain, degrees per metre per second (V-REP: 4).
+  // Derivative gain, degrees per metre of change from one step to the next (V-REP: 4).
   float kd;
   // Output clamp, degrees (V-REP: 10).
   float limit_deg;
-  // Sample period, s. [A] 0.2 s: the firmware's 5 Hz sonar filter rate.
-  float period;
 } FinkenPdParams;
 
 // Parameters of the paper's repulsion, eq. 1-3 (paper section 3.3).
@@ -226,16 +224,16 @@ typedef struct FinkenConsistencyCheck {
 
 // Parameters of [`SonarKalman`].
 typedef struct FinkenKalmanParams {
-  // Measurement noise standard deviation, m. [A] 2 cm: the datasheet's 1 cm noise plus
+  // Measurement noise standard deviation, m. \[A\] 2 cm: the datasheet's 1 cm noise plus
   // quantisation and foil motion (model section 1).
   float sigma_meas;
-  // Process noise as a variance rate, m^2/s (random-walk model). [A] 0.05 m^2/s: a copter
+  // Process noise as a variance rate, m^2/s (random-walk model). \[A\] 0.05 m^2/s: a copter
   // drifting at up to about 0.5 m/s relative to a wall.
   float process_var_rate;
   // Innovation gate in standard deviations (model section 4: 3).
   float gate_sigmas;
   // After this many consecutive rejections the filter re-initialises on the reading, so
-  // that a real step is followed. [A] 3.
+  // that a real step is followed. \[A\] 3.
   uint32_t max_rejects;
   // Readings are clamped to `[min_range, max_range]` metres on output.
   float min_range;

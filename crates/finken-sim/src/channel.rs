@@ -70,6 +70,10 @@ pub enum Variant {
     Ez4,
 }
 
+/// [`ChannelParams::max_path`] for the default parameters, m: where
+/// 20 log10 r + 1.39 r = 45 dB.
+const DEFAULT_MAX_PATH: f32 = 15.32;
+
 /// Wavelength at 42 kHz, m (model section 1).
 pub const WAVELENGTH: f32 = 0.0082;
 /// Directivity below this is cut off (a baffled piston radiates nothing backwards; its
@@ -130,6 +134,13 @@ impl ChannelParams {
     /// The longest path a sound can travel and still be detected: where the source level
     /// minus the transmission loss meets the threshold (15.3 m with the defaults).
     pub fn max_path(&self) -> f32 {
+        if *self == ChannelParams::default() {
+            return DEFAULT_MAX_PATH;
+        }
+        self.solve_max_path()
+    }
+
+    fn solve_max_path(&self) -> f32 {
         let budget = self.source_level_db - self.threshold_db;
         // solve 20 log10 r + a r = budget by bisection (monotonic)
         let (mut lo, mut hi) = (0.01f32, 1000.0f32);
@@ -467,6 +478,11 @@ mod tests {
         assert!((echo(2.0) - 1.3).abs() < 0.5, "{}", echo(2.0));
         let wall = c.source_level_db - c.tl(2.0 * 7.65) - c.threshold_db;
         assert!(wall.abs() < 0.3, "{wall}");
-        assert!((c.max_path() - 15.3).abs() < 0.2, "{}", c.max_path());
+        assert!(
+            (c.solve_max_path() - DEFAULT_MAX_PATH).abs() < 0.01,
+            "{}",
+            c.solve_max_path()
+        );
+        assert_eq!(c.max_path(), DEFAULT_MAX_PATH);
     }
 }

@@ -10,6 +10,7 @@ pub mod builtin;
 pub mod channel;
 pub mod copter;
 pub mod error;
+pub mod grid;
 pub mod imu;
 pub mod ir;
 pub mod log;

@@ -11,6 +11,7 @@ use rapier3d::prelude::*;
 use crate::arena::{Arena, Material, Plane, Surface};
 use crate::channel::{self, Arrival, ChannelParams, Emission, Receiver, Source};
 use crate::copter::{GRAVITY, frd_from_flu};
+use crate::grid::Grid;
 use crate::onboard::SensorInput;
 use crate::sonar::{self, GeometryModel};
 use crate::world::{BODY_BOTTOM, Copter, vec3};
@@ -106,6 +107,10 @@ pub struct SenseContext<'a> {
     pub emissions: &'a [Emission],
     /// Every copter's centre at the start of the step.
     pub centres: &'a [[f32; 3]],
+    /// The centres, gridded.
+    pub copter_grid: &'a Grid,
+    /// The emissions, gridded by emitter position.
+    pub emission_grid: &'a Grid,
     /// The arena.
     pub arena: &'a Arena,
 }
@@ -199,24 +204,25 @@ impl SenseContext<'_> {
             }
         }
         let reach = sonar::MAX_RANGE + channel::TARGET_RADIUS;
-        for (j, centre) in self.centres.iter().enumerate() {
-            if j == c.index as usize {
-                continue;
+        self.copter_grid.for_each_near(r.pos, reach, |j| {
+            if j == c.index {
+                return;
             }
+            let centre = self.centres[j as usize];
             let d = [
                 centre[0] - r.pos[0],
                 centre[1] - r.pos[1],
                 centre[2] - r.pos[2],
             ];
             if d.iter().any(|v| v.abs() > reach) {
-                continue;
+                return;
             }
-            if let Some(a) = ch.copter_echo(r, *centre, j as u32)
-                && self.clear(pos, vec3(*centre), c.body, Some(j as u32))
+            if let Some(a) = ch.copter_echo(r, centre, j)
+                && self.clear(pos, vec3(centre), c.body, Some(j))
             {
                 best = Arrival::earliest(best, a);
             }
-        }
+        });
         if !(self.arena.boxes.is_empty() && self.arena.obstacles.is_empty()) {
             let axis = vec3(r.axis);
             let side = up.cross(axis).normalize_or_zero();
@@ -263,26 +269,29 @@ impl SenseContext<'_> {
         let ch = self.channel;
         let mut best = w.own;
         if ch.enabled {
-            for e in self.emissions {
-                if e.copter == w.receiver.copter && e.sonar == w.receiver.sonar {
-                    continue;
-                }
-                if (e.t_us - w.receiver.t_us).abs() > LISTEN_US {
-                    continue;
-                }
-                let target = Some(e.copter);
-                let clear = |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.body, target);
-                if let Some(a) = ch.direct(&w.receiver, e, &clear) {
-                    best = Arrival::earliest(best, a);
-                }
-                if ch.reflections {
-                    for plane in self.planes {
-                        if let Some(a) = ch.reflected(&w.receiver, e, plane) {
-                            best = Arrival::earliest(best, a);
+            self.emission_grid
+                .for_each_near(w.receiver.pos, ch.max_path(), |i| {
+                    let e = &self.emissions[i as usize];
+                    if e.copter == w.receiver.copter && e.sonar == w.receiver.sonar {
+                        return;
+                    }
+                    if (e.t_us - w.receiver.t_us).abs() > LISTEN_US {
+                        return;
+                    }
+                    let target = Some(e.copter);
+                    let clear =
+                        |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.body, target);
+                    if let Some(a) = ch.direct(&w.receiver, e, &clear) {
+                        best = Arrival::earliest(best, a);
+                    }
+                    if ch.reflections {
+                        for plane in self.planes {
+                            if let Some(a) = ch.reflected(&w.receiver, e, plane) {
+                                best = Arrival::earliest(best, a);
+                            }
                         }
                     }
-                }
-            }
+                });
         }
         best.unwrap_or(NO_ECHO)
     }

@@ -12,6 +12,7 @@ use rapier3d::prelude::*;
 use crate::arena::{Arena, Plane, Surface};
 use crate::channel::Emission;
 use crate::copter::{AirframeParams, GRAVITY, Motors};
+use crate::grid::Grid;
 use crate::imu::Imu;
 use crate::ir::IrSensor;
 use crate::onboard::Onboard;
@@ -19,6 +20,8 @@ use crate::scenario::{CopterSpec, Mode, Resolved, Start};
 use crate::sensing::{LISTEN_US, OpenWindow, ReadingRecord, SenseContext, SonarCounts};
 use crate::sonar;
 
+/// Cell size of the spatial grids over copters and emissions, m.
+const GRID_CELL: f32 = 4.0;
 /// Thickness of the room's walls, floor and ceiling colliders, m.
 const WALL_THICKNESS: f32 = 0.5;
 /// Distance from the body centre down to the IR sensor and the landing gear, m. \[A\]
@@ -168,6 +171,21 @@ pub struct Simulation {
     threads: usize,
     planes: Vec<Plane>,
     emissions: Vec<Emission>,
+    emission_grid: Grid,
+    timings: StepTimings,
+}
+
+/// Where the time of the steps so far went (wall clock).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepTimings {
+    /// Sensors, acoustic channel and flight software.
+    pub sensing: std::time::Duration,
+    /// Rotor forces and drag.
+    pub forces: std::time::Duration,
+    /// The rapier step.
+    pub physics: std::time::Duration,
+    /// Crash detection, statistics and the emission log.
+    pub bookkeeping: std::time::Duration,
 }
 
 pub(crate) fn vec3(a: [f32; 3]) -> Vector {
@@ -367,6 +385,8 @@ impl Simulation {
         Ok(Simulation {
             planes,
             emissions: Vec::new(),
+            emission_grid: Grid::default(),
+            timings: StepTimings::default(),
             resolved,
             world,
             copters,
@@ -432,11 +452,13 @@ impl Simulation {
         let now_us = self.time_us(self.step);
         let dt = self.dt;
         // 1. Sensing and flight software (reads the world, writes each copter's own state).
+        let t0 = std::time::Instant::now();
         let centres: Vec<[f32; 3]> = self
             .copters
             .iter()
             .map(|c| self.world.bodies[c.body].translation().to_array())
             .collect();
+        let copter_grid = Grid::build(GRID_CELL, centres.iter().copied());
         let ctx = SenseContext {
             world: &self.world,
             cones: &self.cones,
@@ -446,6 +468,8 @@ impl Simulation {
             planes: &self.planes,
             emissions: &self.emissions,
             centres: &centres,
+            copter_grid: &copter_grid,
+            emission_grid: &self.emission_grid,
             arena: &self.resolved.arena,
         };
         if self.threads <= 1 || self.copters.len() < 2 * self.threads {
@@ -462,11 +486,17 @@ impl Simulation {
             });
         }
         // New emissions join the log in copter order; those too old to arrive anywhere leave.
+        let t1 = std::time::Instant::now();
+        let before = self.emissions.len();
         for c in &mut self.copters {
             self.emissions.append(&mut c.new_emissions);
         }
         let keep_after = now_us as f64 - 2.0 * LISTEN_US - 20_000.0;
         self.emissions.retain(|e| e.t_us >= keep_after);
+        if self.emissions.len() != before || self.emission_grid.len() != self.emissions.len() {
+            self.emission_grid = Grid::build(GRID_CELL, self.emissions.iter().map(|e| e.pos));
+        }
+        let t2 = std::time::Instant::now();
         // 2. Forces.
         let dt = self.dt;
         for c in &mut self.copters {
@@ -496,7 +526,9 @@ impl Simulation {
             b.add_torque(torque, true);
         }
         // 3. Physics.
+        let t3 = std::time::Instant::now();
         self.world.step();
+        let t4 = std::time::Instant::now();
         self.step += 1;
         // 4. Crashes.
         self.detect_crashes();
@@ -506,6 +538,17 @@ impl Simulation {
             self.next_track += 1;
             self.sample_stats();
         }
+        let t5 = std::time::Instant::now();
+        let tm = &mut self.timings;
+        tm.sensing += t1 - t0;
+        tm.forces += t3 - t2;
+        tm.physics += t4 - t3;
+        tm.bookkeeping += (t2 - t1) + (t5 - t4);
+    }
+
+    /// Where the time of the steps so far went.
+    pub fn timings(&self) -> StepTimings {
+        self.timings
     }
 
     fn detect_crashes(&mut self) {
