@@ -156,6 +156,7 @@ pub fn hall_scenario(n: usize, duration_s: f64, seed: u64) -> Resolved {
         crash_speed: 0.5,
         log: crate::scenario::LogSpec::default(),
         channel: crate::channel::ChannelParams::default(),
+        downwash: crate::downwash::DownwashParams::default(),
         copters,
     };
     Resolved { scenario, arena }

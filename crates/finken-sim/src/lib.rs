@@ -9,6 +9,7 @@ pub mod arena;
 pub mod builtin;
 pub mod channel;
 pub mod copter;
+pub mod downwash;
 pub mod error;
 pub mod grid;
 pub mod imu;

@@ -150,6 +150,7 @@ impl Log {
                 "setpoint_roll": sp.roll, "setpoint_pitch": sp.pitch,
                 "collective": c.onboard.collective(),
                 "motors": c.commands,
+                "imu_attitude": c.imu_output[0], "imu_rates": c.imu_output[1], "imu_accel": c.imu_output[2],
             });
             self.write(self.state, t, &msg)?;
         }

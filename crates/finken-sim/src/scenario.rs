@@ -327,6 +327,9 @@ pub struct Scenario {
     /// The acoustic channel.
     #[serde(default)]
     pub channel: crate::channel::ChannelParams,
+    /// Rotor downwash on copters below others (off by default).
+    #[serde(default)]
+    pub downwash: crate::downwash::DownwashParams,
     /// The copters.
     pub copters: Vec<CopterSpec>,
 }
@@ -484,6 +487,22 @@ impl Scenario {
             return err(
                 &[key("channel")],
                 "source_level_db must exceed threshold_db, absorption >= 0, foil_noise_range_m > 0",
+            );
+        }
+        let dw = &self.downwash;
+        if [
+            dw.decay,
+            dw.spread,
+            dw.drag_coefficient,
+            dw.drag_area,
+            dw.range,
+        ]
+        .iter()
+        .any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return err(
+                &[key("downwash")],
+                "every parameter must be finite and >= 0",
             );
         }
         if !(ch.clock_ppm_sigma.is_finite() && ch.clock_ppm_sigma >= 0.0) {

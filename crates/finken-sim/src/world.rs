@@ -12,6 +12,7 @@ use rapier3d::prelude::*;
 use crate::arena::{Arena, Plane, Surface};
 use crate::channel::Emission;
 use crate::copter::{AirframeParams, GRAVITY, Motors};
+use crate::downwash::DownwashParams;
 use crate::grid::Grid;
 use crate::imu::Imu;
 use crate::ir::IrSensor;
@@ -499,7 +500,8 @@ impl Simulation {
         let t2 = std::time::Instant::now();
         // 2. Forces.
         let dt = self.dt;
-        for c in &mut self.copters {
+        let downwash = self.downwash_forces(&copter_grid, &centres);
+        for (c, extra_down) in self.copters.iter_mut().zip(downwash) {
             let b = &mut self.world.bodies[c.body];
             if c.spec.mode == Mode::Parked {
                 c.yaw += c.turn_rate * dt;
@@ -518,7 +520,7 @@ impl Simulation {
             }
             let rot = b.position().rotation;
             let thrust = rot * Vector::new(0.0, 0.0, f.iter().sum::<f32>());
-            let force = thrust - b.linvel() * a.linear_drag;
+            let force = thrust - b.linvel() * a.linear_drag - Vector::Z * extra_down;
             let torque = rot * torque_flu - b.angvel() * a.angular_drag;
             b.reset_forces(false);
             b.reset_torques(false);
@@ -544,6 +546,46 @@ impl Simulation {
         tm.forces += t3 - t2;
         tm.physics += t4 - t3;
         tm.bookkeeping += (t2 - t1) + (t5 - t4);
+    }
+
+    /// The downward force of the wakes of copters above on each copter, N (zero with the
+    /// model off, for parked and crashed copters, and for copters side by side).
+    fn downwash_forces(&self, grid: &Grid, centres: &[[f32; 3]]) -> Vec<f32> {
+        let p = &self.resolved.scenario.downwash;
+        if !p.enabled {
+            return vec![0.0; self.copters.len()];
+        }
+        let area =
+            |a: &AirframeParams| 4.0 * std::f32::consts::PI * (a.rotor_diameter / 2.0).powi(2);
+        let flying = |c: &Copter| c.crash.is_none() && c.spec.mode != Mode::Parked;
+        self.copters
+            .iter()
+            .map(|below| {
+                if !flying(below) {
+                    return 0.0;
+                }
+                let me = centres[below.index as usize];
+                let mut w = 0.0f32;
+                grid.for_each_near(me, p.range, |j| {
+                    let above = &self.copters[j as usize];
+                    let c = centres[j as usize];
+                    let dz = c[2] - me[2];
+                    if j == below.index || !flying(above) || dz <= 0.0 {
+                        return;
+                    }
+                    let r = ((c[0] - me[0]).powi(2) + (c[1] - me[1]).powi(2)).sqrt();
+                    if r > p.range {
+                        return;
+                    }
+                    let t: f32 = above.motors.thrust.iter().sum();
+                    let u_h = DownwashParams::exit_speed(t, area(&above.airframe));
+                    w += p.wake_speed(u_h, 2.0 * above.airframe.rotor_diameter, dz, r);
+                });
+                let t: f32 = below.motors.thrust.iter().sum();
+                let u_below = DownwashParams::exit_speed(t, area(&below.airframe));
+                if w > 0.0 { p.force(t, u_below, w) } else { 0.0 }
+            })
+            .collect()
     }
 
     /// Where the time of the steps so far went.

@@ -147,3 +147,54 @@ behaviour = { kind = "none" }
     let sim = run_for(r, 5.0, |_| {});
     assert!(sim.copters[0].crash.is_none());
 }
+
+fn stacked(dx: f32, downwash: bool) -> String {
+    // a copter hovering at 1.6 m above (or beside) one hovering at 0.6 m; sonars off. The
+    // upper one's IR sees the lower copter, 1 m below it, so its set-point is 1.0 m.
+    format!(
+        r#"
+name = "stack"
+arena = "finken-lab"
+duration_s = 12.0
+downwash = {{ enabled = {downwash} }}
+[[copters]]
+id = "low"
+position = [2.0, 1.5]
+start = "hover"
+behaviour = {{ kind = "none" }}
+sonar = {{ enabled = false }}
+ir = {{ gain_spread = 0.0 }}
+[[copters]]
+id = "high"
+position = [{x}, 1.5, 1.625]
+start = "hover"
+behaviour = {{ kind = "none" }}
+sonar = {{ enabled = false }}
+ir = {{ gain_spread = 0.0 }}
+flight_plan = {{ hover_setpoint = 1.0 }}
+"#,
+        x = 2.0 + dx
+    )
+}
+
+#[test]
+fn downwash_pushes_the_copter_below_down_and_leaves_side_by_side_alone() {
+    // Directly below: the wake of the upper copter (about 0.7 m above) costs the lower one
+    // thrust; it sinks before its height loop catches up.
+    let lowest = |text: &str| {
+        let mut low = f32::MAX;
+        run_for(scenario(text), 6.0, |sim| {
+            low = low.min(sim.pose(0).translation.z)
+        });
+        low
+    };
+    let with = lowest(&stacked(0.0, true));
+    let without = lowest(&stacked(0.0, false));
+    assert!(
+        with < without - 0.05,
+        "lowest with downwash {with:.3} m, without {without:.3} m"
+    );
+    // 1.5 m to the side, beyond the 1 m range: bit-identical to no downwash
+    let side = |on: bool| run_for(scenario(&stacked(1.5, on)), 3.0, |_| {}).state_hash();
+    assert_eq!(side(true), side(false));
+}
