@@ -46,7 +46,12 @@ pub struct AirframeParams {
     pub rotor_diameter: f32,
     /// Central body as a box, full size, m. \[A\] 0.10 x 0.10 x 0.05 (Lisa/MX, battery).
     pub body_size: [f32; 3],
-    /// First-order motor time constant, s. \[A\] 0.05 s for a 2400 kV motor with a 5 inch prop.
+    /// First-order motor time constant, s. \[A\] 0.02 s, typical of 18xx-size brushless motors
+    /// with 5 inch props. finken's first guess was 0.05 s; at that lag the fink3 yaw loop
+    /// (P 4000, D 350 on this thrust table) has negative effective damping: with
+    /// P_eff = 0.046 N m/rad, D_eff = 1.0e-3 N m s/rad and I_zz = 2.4e-3 kg m^2 it rings at
+    /// 4.4 rad/s with zeta = 0.047, and a lag tau removes about omega tau / 2 = 0.11 of it. The
+    /// real copter's motor lag has not been measured; it decides whether the yaw loop holds.
     pub motor_tau: f32,
     /// Yaw reaction torque per newton of thrust, m. \[A\] 0.01 m (C_Q D / C_T of a 5x3 prop).
     pub yaw_torque_per_newton: f32,
@@ -65,7 +70,7 @@ impl Airframe {
             arm: 0.1,
             rotor_diameter: 0.1274,
             body_size: [0.10, 0.10, 0.05],
-            motor_tau: 0.05,
+            motor_tau: 0.02,
             yaw_torque_per_newton: 0.01,
             linear_drag: 0.1,
             angular_drag: 5.0e-4,

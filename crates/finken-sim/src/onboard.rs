@@ -8,7 +8,7 @@
 
 use finken_core::attitude::{AttitudeGains, AttitudeLoop, Quat, mix};
 use finken_core::battery;
-use finken_core::flight_plan::{FlightPlan, ThrustCommand};
+use finken_core::flight_plan::{FlightPhase, FlightPlan, ThrustCommand};
 use finken_core::height::{HeightController, HeightGains, PERIOD_30HZ};
 use finken_core::ir::IrHeight;
 use finken_core::mixed_manual;
@@ -380,12 +380,16 @@ impl Onboard {
         } else {
             Attitude::LEVEL
         };
-        self.setpoint = match &mut self.behaviour {
+        let behaviour = match &mut self.behaviour {
             Behaviour::None => pilot,
             Behaviour::Paper(b) => add(b.step(&filtered), pilot),
             Behaviour::Vrep(b) => add(b.step(&self.raw), pilot),
             Behaviour::Firmware(w) => w.step(&filtered, pilot, false),
         };
+        // \[A\] The behaviour steers only while the height loop flies (the flight plan's
+        // hover phase); on the ground, taking off and landing the copter holds level (plus
+        // the pilot's input). The firmware's behaviour outside that phase is not in the facts.
+        self.setpoint = if self.plan.phase() == FlightPhase::Hover { behaviour } else { pilot };
     }
 }
 

@@ -25,9 +25,9 @@ fn hash_of(name: &str, seconds: f64, threads: usize) -> String {
 fn golden_hashes() {
     // (scenario, seconds, hash)
     let golden = [
-        ("sim-2", 5.0, "01c2688d9b095812"),
-        ("lab-boxes", 5.0, "4dae5da00e4ff1e9"),
-        ("lab-takeoff", 20.0, "fa98c8f171ec7939"),
+        ("sim-2", 5.0, "c8ae03d50a8e252c"),
+        ("lab-boxes", 5.0, "d4448173498032b6"),
+        ("lab-takeoff", 20.0, "111657586beef074"),
     ];
     let mut wrong = Vec::new();
     for (name, secs, want) in golden {
