@@ -9,7 +9,10 @@ fn main() {
     let name = args.get(1).map_or("real-1", String::as_str);
     let copter: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(0);
     let every: f64 = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(0.5);
-    let until: f64 = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(f64::INFINITY);
+    let until: f64 = args
+        .get(4)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(f64::INFINITY);
     let resolved = match builtin::load(name) {
         Ok(r) => r,
         Err(e) => {
@@ -26,7 +29,9 @@ fn main() {
     };
     let total = sim.total_steps();
     let mut next = 0.0;
-    println!("     t      x      y      z   roll  pitch    yaw  sp_roll sp_pitch  front  right   back   left");
+    println!(
+        "     t      x      y      z   roll  pitch    yaw  sp_roll sp_pitch  front  right   back   left"
+    );
     while sim.steps() < total && sim.time_s() <= until {
         sim.step();
         if sim.time_s() + 1e-9 >= next {
@@ -51,7 +56,10 @@ fn main() {
                 f[1],
                 f[2],
                 f[3],
-                c.crash.map_or(String::new(), |k| format!("  crashed: {}", k.cause.describe()))
+                c.crash.map_or(String::new(), |k| format!(
+                    "  crashed: {}",
+                    k.cause.describe()
+                ))
             );
         }
     }

@@ -22,21 +22,66 @@ pub const ARENAS: &[(&str, &str)] = &[
 
 /// Built-in scenarios: (name, TOML).
 pub const SCENARIOS: &[(&str, &str)] = &[
-    ("sim-1", include_str!("../../../arenas/scenarios/sim-1.toml")),
-    ("sim-1-mitigated", include_str!("../../../arenas/scenarios/sim-1-mitigated.toml")),
-    ("sim-2", include_str!("../../../arenas/scenarios/sim-2.toml")),
-    ("sim-2-mitigated", include_str!("../../../arenas/scenarios/sim-2-mitigated.toml")),
-    ("real-1", include_str!("../../../arenas/scenarios/real-1.toml")),
-    ("real-2", include_str!("../../../arenas/scenarios/real-2.toml")),
-    ("real-2-mitigated", include_str!("../../../arenas/scenarios/real-2-mitigated.toml")),
-    ("real-3", include_str!("../../../arenas/scenarios/real-3.toml")),
-    ("real-4", include_str!("../../../arenas/scenarios/real-4.toml")),
-    ("real-4-mitigated", include_str!("../../../arenas/scenarios/real-4-mitigated.toml")),
-    ("fig7-alone", include_str!("../../../arenas/scenarios/fig7-alone.toml")),
-    ("fig7-pair", include_str!("../../../arenas/scenarios/fig7-pair.toml")),
-    ("fig7-pair-mitigated", include_str!("../../../arenas/scenarios/fig7-pair-mitigated.toml")),
-    ("lab-takeoff", include_str!("../../../arenas/scenarios/lab-takeoff.toml")),
-    ("lab-boxes", include_str!("../../../arenas/scenarios/lab-boxes.toml")),
+    (
+        "sim-1",
+        include_str!("../../../arenas/scenarios/sim-1.toml"),
+    ),
+    (
+        "sim-1-mitigated",
+        include_str!("../../../arenas/scenarios/sim-1-mitigated.toml"),
+    ),
+    (
+        "sim-2",
+        include_str!("../../../arenas/scenarios/sim-2.toml"),
+    ),
+    (
+        "sim-2-mitigated",
+        include_str!("../../../arenas/scenarios/sim-2-mitigated.toml"),
+    ),
+    (
+        "real-1",
+        include_str!("../../../arenas/scenarios/real-1.toml"),
+    ),
+    (
+        "real-2",
+        include_str!("../../../arenas/scenarios/real-2.toml"),
+    ),
+    (
+        "real-2-mitigated",
+        include_str!("../../../arenas/scenarios/real-2-mitigated.toml"),
+    ),
+    (
+        "real-3",
+        include_str!("../../../arenas/scenarios/real-3.toml"),
+    ),
+    (
+        "real-4",
+        include_str!("../../../arenas/scenarios/real-4.toml"),
+    ),
+    (
+        "real-4-mitigated",
+        include_str!("../../../arenas/scenarios/real-4-mitigated.toml"),
+    ),
+    (
+        "fig7-alone",
+        include_str!("../../../arenas/scenarios/fig7-alone.toml"),
+    ),
+    (
+        "fig7-pair",
+        include_str!("../../../arenas/scenarios/fig7-pair.toml"),
+    ),
+    (
+        "fig7-pair-mitigated",
+        include_str!("../../../arenas/scenarios/fig7-pair-mitigated.toml"),
+    ),
+    (
+        "lab-takeoff",
+        include_str!("../../../arenas/scenarios/lab-takeoff.toml"),
+    ),
+    (
+        "lab-boxes",
+        include_str!("../../../arenas/scenarios/lab-boxes.toml"),
+    ),
 ];
 
 /// The scenario `finken run` uses when none is named: the paper's simulation experiment 2.

@@ -389,7 +389,11 @@ impl Onboard {
         // \[A\] The behaviour steers only while the height loop flies (the flight plan's
         // hover phase); on the ground, taking off and landing the copter holds level (plus
         // the pilot's input). The firmware's behaviour outside that phase is not in the facts.
-        self.setpoint = if self.plan.phase() == FlightPhase::Hover { behaviour } else { pilot };
+        self.setpoint = if self.plan.phase() == FlightPhase::Hover {
+            behaviour
+        } else {
+            pilot
+        };
     }
 }
 

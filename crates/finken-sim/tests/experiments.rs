@@ -1,0 +1,127 @@
+//! The paper's findings, each as a numeric criterion over several seeds, in finken's
+//! built-in scenarios. Where finken disagrees with the paper the test records what finken
+//! does (see docs/paper-vs-finken.md for why). Durations are shortened from the paper's
+//! (90 s simulation, about 9 min real) to keep the suite fast; the crashes seen in finken
+//! happen within the first minute or so.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use finken_sim::run::{RunOptions, Summary, run};
+use finken_sim::{Resolved, builtin};
+
+fn summary(mut r: Resolved, seed: u64, seconds: f64) -> Summary {
+    r.scenario.seed = seed;
+    r.scenario.duration_s = seconds;
+    run(
+        r,
+        &RunOptions {
+            threads: 1,
+            ..Default::default()
+        },
+        &|| false,
+    )
+    .unwrap()
+}
+
+/// Runs seeds 1..=n; returns (runs with a crash, runs with a wall crash, copter-copter
+/// collisions, mean corrupted fraction of all readings).
+fn outcomes(make: impl Fn() -> Resolved, n: u64, seconds: f64) -> (usize, usize, usize, f64) {
+    let (mut crashed, mut walls, mut collisions, mut corrupted) = (0, 0, 0, 0.0);
+    for seed in 1..=n {
+        let s = summary(make(), seed, seconds);
+        let causes: Vec<&str> = s
+            .copters
+            .iter()
+            .filter_map(|c| c.crash_cause.as_deref())
+            .collect();
+        crashed += usize::from(!causes.is_empty());
+        walls += usize::from(causes.iter().any(|c| c.starts_with("wall")));
+        collisions += usize::from(causes.iter().any(|c| c.starts_with("copter")));
+        let (bad, all) = s
+            .copters
+            .iter()
+            .flat_map(|c| &c.sonars)
+            .fold((0, 0), |(b, a), x| (b + x.corrupted, a + x.readings));
+        corrupted += bad as f64 / all.max(1) as f64 / n as f64;
+    }
+    (crashed, walls, collisions, corrupted)
+}
+
+fn builtin(name: &str) -> impl Fn() -> Resolved + '_ {
+    move || builtin::load(name).unwrap()
+}
+
+fn channel_off(name: &str) -> impl Fn() -> Resolved + '_ {
+    move || {
+        let mut r = builtin::load(name).unwrap();
+        r.scenario.channel.enabled = false;
+        r
+    }
+}
+
+#[test]
+fn simulation_experiment_1_is_stable() {
+    // paper: the single simulated copter moves close to its start and behaves stably
+    let (crashed, ..) = outcomes(builtin("sim-1"), 5, 90.0);
+    assert_eq!(crashed, 0);
+}
+
+#[test]
+fn simulation_experiment_2_disagrees_with_the_paper() {
+    // paper: two simulated copters fly stably. finken: under the same V-REP assumptions the
+    // repulsion pulls both towards the middle (each is pushed away from its nearer wall),
+    // the PD's weak damping lets them overshoot, and they collide: recorded, not hidden.
+    let (crashed, walls, collisions, _) = outcomes(builtin("sim-2"), 5, 30.0);
+    assert!(
+        collisions >= 4,
+        "collisions in {collisions} of 5 runs (crashed {crashed}, walls {walls})"
+    );
+}
+
+#[test]
+fn real_experiment_1_is_stable() {
+    // paper: one autonomous copter in Wall-Avoid avoids the walls reliably
+    let (crashed, _, _, corrupted) = outcomes(builtin("real-1"), 5, 240.0);
+    assert_eq!(crashed, 0);
+    assert_eq!(corrupted, 0.0, "a lone copter hears no foreign ping");
+}
+
+#[test]
+fn real_experiment_2_crosstalk_crashes_copters_into_walls() {
+    // paper: two autonomous copters are very unstable and mostly crash into the walls, not
+    // into each other. finken, 8 seeds of 240 s: with the channel on, crashes (most into
+    // walls) are clearly more frequent than with the channel off, where the behaviour alone
+    // sometimes lets the two collide.
+    let n = 8;
+    let (on, on_walls, _, on_corrupted) = outcomes(builtin("real-2"), n, 240.0);
+    let (off, off_walls, _, off_corrupted) = outcomes(channel_off("real-2"), n, 240.0);
+    assert_eq!(off_corrupted, 0.0);
+    assert!(on_corrupted > 0.0);
+    assert!(on >= off + 2, "crashed runs: channel on {on}, off {off}");
+    assert!(
+        on_walls >= 3 && on_walls > off_walls,
+        "wall crashes: on {on_walls}, off {off_walls}"
+    );
+    // the mitigation (cumulative jitter, Kalman gate) removes the wall crashes; the
+    // collisions the behaviour allows remain
+    let (mit, mit_walls, _, _) = outcomes(builtin("real-2-mitigated"), n, 240.0);
+    assert_eq!(mit_walls, 0, "wall crashes with the mitigation");
+    assert!(mit <= off + 1, "mitigated {mit}, channel off {off}");
+}
+
+#[test]
+fn real_experiment_3_is_stable() {
+    // paper: with the second copter flown in Mixed-Manual with its sonars off, the
+    // autonomous copter is very stable (the airflow matters less than the sonars)
+    let (crashed, _, _, corrupted) = outcomes(builtin("real-3"), 5, 240.0);
+    assert!(crashed <= 1, "crashed in {crashed} of 5 runs");
+    assert_eq!(corrupted, 0.0);
+}
+
+#[test]
+fn real_experiment_4_shows_disturbances() {
+    // paper: a parked copter with its sonars on, turned slowly, disturbs the autonomous
+    // copter's sonars heavily. finken: several percent of all readings are corrupted
+    let (_, _, _, corrupted) = outcomes(builtin("real-4"), 3, 120.0);
+    assert!(corrupted > 0.03, "corrupted {corrupted:.3}");
+}
