@@ -11,9 +11,24 @@ use pyo3::types::PyDict;
 
 use finken_sim::{Error, Simulation, builtin};
 
-create_exception!(_finken, FinkenError, PyException, "Base class of every finken error.");
-create_exception!(_finken, ScenarioError, FinkenError, "A scenario or arena that cannot be used; `file`, `line`, `column`, `field` say where.");
-create_exception!(_finken, SimulationError, FinkenError, "A run that failed (a file that could not be written, ...).");
+create_exception!(
+    _finken,
+    FinkenError,
+    PyException,
+    "Base class of every finken error."
+);
+create_exception!(
+    _finken,
+    ScenarioError,
+    FinkenError,
+    "A scenario or arena that cannot be used; `file`, `line`, `column`, `field` say where."
+);
+create_exception!(
+    _finken,
+    SimulationError,
+    FinkenError,
+    "A run that failed (a file that could not be written, ...)."
+);
 
 /// Converts a finken error to the Python exception of its kind.
 fn to_py(py: Python<'_>, e: Error) -> PyErr {
@@ -71,7 +86,12 @@ fn simulate(
     threads: usize,
     record_readings: bool,
 ) -> Result<Recording, Error> {
-    let opts = finken_sim::run::RunOptions { seed, duration_s: duration, threads, ..Default::default() };
+    let opts = finken_sim::run::RunOptions {
+        seed,
+        duration_s: duration,
+        threads,
+        ..Default::default()
+    };
     let resolved = finken_sim::run::apply_overrides(resolved, &opts);
     let track_hz = resolved.scenario.log.tracking_hz;
     let mut sim = Simulation::new(resolved)?;
@@ -97,13 +117,15 @@ fn simulate(
             for i in 0..n {
                 let p = sim.pose(i).translation;
                 rec.positions.extend([p.x as f64, p.y as f64, p.z as f64]);
-                rec.attitudes.extend(sim.copters[i].imu_output[0].map(|v| v as f64));
+                rec.attitudes
+                    .extend(sim.copters[i].imu_output[0].map(|v| v as f64));
             }
         }
         for (i, c) in sim.copters.iter_mut().enumerate() {
             for r in c.recent_readings.drain(..) {
                 if record_readings {
-                    rec.readings.push((i, r.t_s, r.sonar.index(), r.metres, r.source.kind()));
+                    rec.readings
+                        .push((i, r.t_s, r.sonar.index(), r.metres, r.source.kind()));
                 }
             }
         }
@@ -129,20 +151,34 @@ fn run<'py>(
     if let Some(d) = duration
         && !(d.is_finite() && d > 0.0)
     {
-        return Err(PyValueError::new_err(format!("duration must be a positive number of seconds, not {d}")));
+        return Err(PyValueError::new_err(format!(
+            "duration must be a positive number of seconds, not {d}"
+        )));
     }
     if threads == 0 {
         return Err(PyValueError::new_err("threads must be at least 1"));
     }
     let name = scenario.to_string();
-    let result = py.detach(move || builtin::load(&name).and_then(|r| simulate(r, seed, duration, threads, readings)));
+    let result = py.detach(move || {
+        builtin::load(&name).and_then(|r| simulate(r, seed, duration, threads, readings))
+    });
     let rec = result.map_err(|e| to_py(py, e))?;
     let t = rec.time.len();
     let shape_err = |e: numpy::ndarray::ShapeError| SimulationError::new_err(e.to_string());
     let out = PyDict::new(py);
     out.set_item("time", Array1::from_vec(rec.time).into_pyarray(py))?;
-    out.set_item("positions", Array3::from_shape_vec((t, rec.n, 3), rec.positions).map_err(shape_err)?.into_pyarray(py))?;
-    out.set_item("attitudes", Array3::from_shape_vec((t, rec.n, 3), rec.attitudes).map_err(shape_err)?.into_pyarray(py))?;
+    out.set_item(
+        "positions",
+        Array3::from_shape_vec((t, rec.n, 3), rec.positions)
+            .map_err(shape_err)?
+            .into_pyarray(py),
+    )?;
+    out.set_item(
+        "attitudes",
+        Array3::from_shape_vec((t, rec.n, 3), rec.attitudes)
+            .map_err(shape_err)?
+            .into_pyarray(py),
+    )?;
     let k = rec.readings.len();
     let mut copter = Vec::with_capacity(k);
     let mut time = Vec::with_capacity(k);

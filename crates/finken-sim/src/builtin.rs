@@ -84,8 +84,9 @@ pub const SCENARIOS: &[(&str, &str)] = &[
     ),
 ];
 
-/// The scenario `finken run` uses when none is named: the paper's simulation experiment 2.
-pub const DEFAULT_SCENARIO: &str = "sim-2";
+/// The scenario `finken run` uses when none is named: the paper's real experiment 2, the
+/// one that crosstalk decides.
+pub const DEFAULT_SCENARIO: &str = "real-2";
 
 /// The names of the built-in scenarios.
 pub fn scenario_names() -> Vec<&'static str> {

@@ -17,8 +17,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scenario (a built-in name or a file; default: the paper's simulation
-    /// experiment 2).
+    /// Run a scenario (a built-in name or a file; default: the paper's real experiment 2).
     Run {
         /// Built-in scenario name or path to a scenario file.
         scenario: Option<String>,
