@@ -8,8 +8,9 @@ target=${CARGO_TARGET_DIR:-$root/target}
 venv=${VENV:-$root/.venv}
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/python" -m pip install -q --disable-pip-version-check -r crates/finken-py/requirements-dev.txt
-# maturin develop installs the extension into the venv (release: the tests run simulations)
+# maturin develop installs the extension into the venv. The dev profile (opt-level 1,
+# dependencies at 2) shares its build with `cargo test`, so CI compiles rapier once.
 VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" CARGO_TARGET_DIR="$target" \
-    "$venv/bin/maturin" develop -q --release -m crates/finken-py/Cargo.toml
-cargo build -q --release -p finken-sim --bin finken
-FINKEN_BIN="$target/release/finken" "$venv/bin/python" -m pytest -q crates/finken-py/tests
+    "$venv/bin/maturin" develop -q -m crates/finken-py/Cargo.toml
+cargo build -q -p finken-sim --bin finken
+FINKEN_BIN="$target/debug/finken" "$venv/bin/python" -m pytest -q crates/finken-py/tests

@@ -1,0 +1,71 @@
+"""The MCAP log of `finken run --out`, read back with the mcap library: every message
+decodes and the counts match what was simulated; a killed run leaves a readable log."""
+
+import json
+import os
+import signal
+import struct
+import subprocess
+import time
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+
+
+def finken_bin() -> str:
+    path = os.environ.get("FINKEN_BIN")
+    assert path and os.path.exists(path), "set FINKEN_BIN to the built `finken` program"
+    return path
+
+
+def test_log_validates_and_counts_match(tmp_path):
+    log = tmp_path / "run.mcap"
+    out = subprocess.run(
+        [finken_bin(), "run", "real-2", "--seed", "2", "--duration", "5", "--out", str(log), "--json"],
+        check=True, capture_output=True, text=True,
+    )
+    summary = json.loads(out.stdout)
+    counts: dict[str, int] = {}
+    with open(log, "rb") as f:
+        reader = make_reader(f)
+        meta = [m for m in reader.iter_metadata() if m.name == "scenario"]
+        assert meta and meta[0].metadata["name"] == "real-2" and meta[0].metadata["seed"] == "2"
+        for schema, channel, message in reader.iter_messages():
+            assert schema.encoding == "jsonschema"
+            json.loads(schema.data)
+            body = json.loads(message.data)
+            assert "copter" in body
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    samples = 5 * 50 + 1  # 50 Hz over 5 s, both ends
+    assert counts["/truth/pose"] == 2 * samples
+    assert counts["/onboard/state"] == 2 * samples
+    readings = sum(s["readings"] for c in summary["copters"] for s in c["sonars"])
+    assert counts["/sonar/readings"] == readings
+    crashes = sum(c["crashed"] for c in summary["copters"])
+    assert counts.get("/events", 0) == crashes
+
+
+def test_a_killed_run_leaves_a_readable_log(tmp_path):
+    log = tmp_path / "killed.mcap"
+    p = subprocess.Popen([finken_bin(), "run", "real-2", "--duration", "100000", "--out", str(log)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 30
+        while time.time() < deadline and (not log.exists() or log.stat().st_size < 2_000_000):
+            time.sleep(0.1)
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    assert log.stat().st_size >= 2_000_000, "the run wrote too little before it was killed"
+    # the writer streams each chunk with a placeholder length until it is complete, so a
+    # stream reader reads every message of the complete chunks, then stops at the cut one
+    messages = 0
+    with open(log, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if type(record).__name__ == "Message":
+                    messages += 1
+        except (McapError, EOFError, ValueError, struct.error):
+            pass  # the record cut off by the kill
+    assert messages > 1000, f"only {messages} messages readable"
