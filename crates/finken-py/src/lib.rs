@@ -9,7 +9,7 @@ use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use finken_sim::{Error, Simulation, builtin};
+use finken_sim::{Error, builtin};
 
 create_exception!(
     _finken,
@@ -94,7 +94,7 @@ fn simulate(
     };
     let resolved = finken_sim::run::apply_overrides(resolved, &opts);
     let track_hz = resolved.scenario.log.tracking_hz;
-    let mut sim = Simulation::new(resolved)?;
+    let mut sim = finken_sim::Simulation::new(resolved)?;
     sim.set_threads(threads);
     let n = sim.copters.len();
     let total = sim.total_steps();
@@ -204,6 +204,125 @@ fn run<'py>(
     Ok(out)
 }
 
+/// A simulation stepped from Python: for a pilot in the loop, for learning, for looking
+/// at the state between steps.
+#[pyclass(module = "finken._finken")]
+struct Simulation {
+    sim: finken_sim::Simulation,
+}
+
+#[pymethods]
+impl Simulation {
+    #[new]
+    #[pyo3(signature = (scenario, seed=None, threads=1))]
+    fn new(py: Python<'_>, scenario: &str, seed: Option<u64>, threads: usize) -> PyResult<Self> {
+        if threads == 0 {
+            return Err(PyValueError::new_err("threads must be at least 1"));
+        }
+        let mut r = builtin::load(scenario).map_err(|e| to_py(py, e))?;
+        if let Some(s) = seed {
+            r.scenario.seed = s;
+        }
+        let mut sim = finken_sim::Simulation::new(r).map_err(|e| to_py(py, Error::Input(e)))?;
+        sim.set_threads(threads);
+        Ok(Simulation { sim })
+    }
+
+    /// Advances by `dt` seconds (rounded up to whole physics steps; default one step).
+    #[pyo3(signature = (dt=None))]
+    fn step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<u64> {
+        let hz = self.sim.resolved.scenario.physics_hz;
+        let n = match dt {
+            None => 1,
+            Some(d) if (0.0..=1.0e6).contains(&d) => (d * hz - 1e-9).ceil().max(0.0) as u64,
+            Some(d) => {
+                return Err(PyValueError::new_err(format!(
+                    "dt must be between 0 and 1e6 s, not {d}"
+                )));
+            }
+        };
+        let sim = &mut self.sim;
+        py.detach(|| {
+            for _ in 0..n {
+                sim.step();
+            }
+        });
+        Ok(n)
+    }
+
+    /// Simulated time, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.sim.time_s()
+    }
+
+    /// Number of copters.
+    #[getter]
+    fn copters(&self) -> usize {
+        self.sim.copters.len()
+    }
+
+    /// The copters' ids.
+    #[getter]
+    fn ids(&self) -> Vec<String> {
+        self.sim.copters.iter().map(|c| c.spec.id.clone()).collect()
+    }
+
+    /// Positions, m, shape (N, 3).
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let v: Vec<f64> = (0..self.sim.copters.len())
+            .flat_map(|i| self.sim.pose(i).translation.to_array().map(f64::from))
+            .collect();
+        let a = numpy::ndarray::Array2::from_shape_vec((self.sim.copters.len(), 3), v)
+            .map_err(|e| SimulationError::new_err(e.to_string()))?;
+        Ok(a.into_pyarray(py))
+    }
+
+    /// The sonar values each copter's behaviour sees now (front, right, back, left), m,
+    /// shape (N, 4).
+    fn sonars<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let v: Vec<f64> = self
+            .sim
+            .copters
+            .iter()
+            .flat_map(|c| c.onboard.filtered_readings().values.map(f64::from))
+            .collect();
+        let a = numpy::ndarray::Array2::from_shape_vec((self.sim.copters.len(), 4), v)
+            .map_err(|e| SimulationError::new_err(e.to_string()))?;
+        Ok(a.into_pyarray(py))
+    }
+
+    /// Whether each copter has crashed.
+    fn crashed(&self) -> Vec<bool> {
+        self.sim.copters.iter().map(|c| c.crash.is_some()).collect()
+    }
+
+    /// Sets a Mixed-Manual copter's sticks (RC units: 13000 is the full 10 degrees), or
+    /// hands it back to its scripted pilot with `None`.
+    #[pyo3(signature = (copter, sticks))]
+    fn set_pilot(&mut self, copter: usize, sticks: Option<(f32, f32, f32)>) -> PyResult<()> {
+        let n = self.sim.copters.len();
+        let c = self.sim.copters.get_mut(copter).ok_or_else(|| {
+            PyValueError::new_err(format!("copter {copter} out of range (0..{n})"))
+        })?;
+        if c.spec.mode != finken_sim::scenario::Mode::MixedManual {
+            return Err(PyValueError::new_err(format!(
+                "copter {copter} (`{}`) is not in mode mixed_manual",
+                c.spec.id
+            )));
+        }
+        c.onboard
+            .set_external_pilot(sticks.map(|(r, p, y)| [r, p, y]));
+        Ok(())
+    }
+
+    /// The state hash, as in the summary.
+    #[getter]
+    fn state_hash(&self) -> String {
+        format!("{:016x}", self.sim.state_hash())
+    }
+}
+
 /// Validates a scenario or arena file; returns a one-line description.
 #[pyfunction]
 fn check(py: Python<'_>, path: &str) -> PyResult<String> {
@@ -217,6 +336,7 @@ fn _finken(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_class::<Simulation>()?;
     m.add("FinkenError", m.py().get_type::<FinkenError>())?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;

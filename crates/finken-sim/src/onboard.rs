@@ -108,6 +108,8 @@ pub struct Onboard {
     next_height_k: u64,
     motors_on: bool,
     heading: f32,
+    pilot_override: Option<[f32; 3]>,
+    pilot_external: bool,
 }
 
 impl Onboard {
@@ -196,6 +198,8 @@ impl Onboard {
             next_height_k: 0,
             motors_on: hovering,
             heading: yaw_frd,
+            pilot_override: None,
+            pilot_external: false,
         })
     }
 
@@ -282,7 +286,30 @@ impl Onboard {
         self.plan.phase()
     }
 
+    /// Sets the pilot's sticks (roll, pitch, yaw in RC units) from outside, replacing the
+    /// scenario's scripted pilot; `None` hands back to the script. Only Mixed-Manual
+    /// copters fly on a pilot.
+    pub fn set_pilot(&mut self, sticks: Option<[f32; 3]>) {
+        self.pilot_override = sticks.map(|s| s.map(|v| if v.is_finite() { v } else { 0.0 }));
+    }
+
+    /// Sets the sticks from outside the simulation (a person, a learning agent); until
+    /// handed back with `None`, this wins over the scenario's pilot, including a watching
+    /// (`wander`) pilot.
+    pub fn set_external_pilot(&mut self, sticks: Option<[f32; 3]>) {
+        self.pilot_external = sticks.is_some();
+        self.set_pilot(sticks);
+    }
+
+    /// Whether an external pilot has the sticks.
+    pub fn has_external_pilot(&self) -> bool {
+        self.pilot_external
+    }
+
     fn pilot_sticks(&self, now_us: u64) -> [f32; 3] {
+        if let Some(s) = self.pilot_override {
+            return s;
+        }
         let t = now_us as f64 * 1e-6;
         match &self.pilot {
             None => [0.0; 3],
@@ -291,6 +318,8 @@ impl Onboard {
                 .rev()
                 .find(|s| s[0] <= t)
                 .map_or([0.0; 3], |s| [s[1] as f32, s[2] as f32, s[3] as f32]),
+            // the simulator sets a watching pilot's sticks each step (set_pilot)
+            Some(PilotSpec::Wander { .. }) => [0.0; 3],
             Some(PilotSpec::Random { hold_s, max_stick }) => {
                 let k = (t / hold_s).floor() as u64;
                 let u = |i: u64| (self.pilot_stream.unit_f32(2 * k + i) * 2.0 - 1.0) * max_stick;

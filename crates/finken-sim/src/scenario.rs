@@ -190,6 +190,18 @@ pub enum PilotSpec {
         /// The steps, in time order.
         steps: Vec<[f64; 4]>,
     },
+    /// A pilot who watches the copter, as in the arena: every `hold_s` a new random target
+    /// inside the arena at least `margin_m` from the walls, flown to with a gentle PD on what
+    /// the pilot sees (position, velocity). \[A\] gains 0.5 s^-2 and 1.0 s^-1.
+    Wander {
+        /// Seconds between targets.
+        hold_s: f64,
+        /// Distance of the targets from the walls, m.
+        margin_m: f32,
+        /// Keep the targets inside [x0, y0, x1, y1] (m) as well, e.g. clear of other copters.
+        #[serde(default)]
+        region: Option<[f32; 4]>,
+    },
     /// A random pilot: new roll/pitch sticks, uniform in +-`max_stick`, every `hold_s`.
     Random {
         /// Seconds between stick changes.
@@ -642,6 +654,35 @@ impl Scenario {
                         &at("mode"),
                         "mixed_manual needs a `pilot` (script or random)",
                     );
+                }
+                (
+                    Some(PilotSpec::Wander {
+                        hold_s,
+                        margin_m,
+                        region,
+                    }),
+                    _,
+                ) => {
+                    if region.is_some_and(|r| {
+                        r.iter().any(|v| !v.is_finite()) || r[2] <= r[0] || r[3] <= r[1]
+                    }) {
+                        return err(
+                            &at("pilot"),
+                            "wander pilot: region is [x0, y0, x1, y1] with x1 > x0, y1 > y0",
+                        );
+                    }
+                    let fits = 2.0 * margin_m < arena.size[0].min(arena.size[1]);
+                    if !(hold_s.is_finite()
+                        && *hold_s > 0.0
+                        && margin_m.is_finite()
+                        && *margin_m >= 0.0
+                        && fits)
+                    {
+                        return err(
+                            &at("pilot"),
+                            "wander pilot: hold_s > 0 and 0 <= margin_m < half the arena",
+                        );
+                    }
                 }
                 (Some(PilotSpec::Random { hold_s, max_stick }), _) => {
                     if !(hold_s.is_finite() && *hold_s > 0.0 && max_stick.is_finite()) {

@@ -18,6 +18,8 @@ use crate::world::{BODY_BOTTOM, Copter, vec3};
 
 /// The listening window's length, us.
 pub const LISTEN_US: f64 = finken_core::sonar::maxbotix::LISTEN_WINDOW_US as f64;
+/// How far inside the body the IR ray starts, m.
+const IR_INSET: f32 = 0.01;
 /// Range of the IR sensor's ray, m (the acceptance window ends at 3 m, firmware-facts).
 const IR_MAX_RANGE: f32 = 3.0;
 
@@ -412,10 +414,47 @@ impl SenseContext<'_> {
                 wall_distance,
             });
         }
+        // A pilot who watches the copter (Mixed-Manual, `wander`).
+        if let Some(crate::scenario::PilotSpec::Wander {
+            hold_s,
+            margin_m,
+            region,
+        }) = c.spec.pilot
+            && !c.onboard.has_external_pilot()
+        {
+            let k = (self.now_us as f64 * 1e-6 / hold_s).floor() as u64;
+            let stream = finken_core::rng::Stream::new(
+                c.pilot_seed,
+                c.index,
+                finken_core::rng::NO_SONAR,
+                finken_core::rng::Purpose::PILOT,
+            );
+            let [sx, sy, _] = self.arena.size;
+            let [x0, y0, x1, y1] = region.unwrap_or([0.0, 0.0, sx, sy]);
+            let span = |i: u64, lo: f32, hi: f32| {
+                let (lo, hi) = (lo.max(margin_m), hi.min([sx, sy][i as usize] - margin_m));
+                lo + stream.unit_f32(1000 + 2 * k + i) * (hi - lo).max(0.0)
+            };
+            let target = Vector::new(span(0, x0, x1), span(1, y0, y1), 0.0);
+            let mut a = (target - pose.translation) * 0.5 - linvel * 1.0;
+            a.z = 0.0;
+            let a_body = pose.rotation.inverse() * a;
+            let stick = |deg: f32| {
+                (deg / 10.0 * finken_core::mixed_manual::STICK_FULL).clamp(-13_000.0, 13_000.0)
+            };
+            // forwards needs nose down (negative pitch); to the right (FLU -y) positive roll
+            let pitch = -(a_body.x / GRAVITY).atan().to_degrees();
+            let roll = (-a_body.y / GRAVITY).atan().to_degrees();
+            c.onboard.set_pilot(Some([stick(roll), stick(pitch), 0.0]));
+        }
         // IR
         let down = -up;
-        let ir_origin = pose.translation + down * BODY_BOTTOM;
-        let ir_range = self.cast(ir_origin, down, IR_MAX_RANGE, c.body);
+        // The ray starts 1 cm inside the body so that a copter resting on the floor (contacts
+        // let it sink a few millimetres) still sees the floor.
+        let ir_origin = pose.translation + down * (BODY_BOTTOM - IR_INSET);
+        let ir_range = self
+            .cast(ir_origin, down, IR_MAX_RANGE, c.body)
+            .map(|r| (r - IR_INSET).max(0.0));
         let ir_counts = c.ir.read(self.now_us, ir_range);
         // IMU
         let q = pose.rotation;

@@ -135,6 +135,8 @@ pub struct Copter {
     pub clock_scale: f64,
     /// How long before the run's start the copter booted: its sonar schedule's phase, us.
     pub boot_us: u64,
+    /// The scenario's seed, for the watching pilot's targets.
+    pub(crate) pilot_seed: u64,
     /// The IMU as telemetry reports it: attitude (roll, pitch, yaw; NED to FRD), body rates
     /// (FRD, rad/s), specific force (FRD, m/s^2).
     pub imu_output: [[f32; 3]; 3],
@@ -374,6 +376,7 @@ impl Simulation {
                 recent_readings: Vec::new(),
                 clock_scale: 1.0 + ppm * 1.0e-6,
                 boot_us: phase_us,
+                pilot_seed: s.seed,
                 imu_output: [[0.0; 3]; 3],
                 ka: spec.sonar.variant.ka(),
                 windows: Vec::new(),
@@ -382,6 +385,9 @@ impl Simulation {
                 imu: Imu::new(s.seed, index),
             });
         }
+        // Fill the broad phase now, so that the first step's ray casts see the arena and the
+        // copters (rapier indexes colliders only when it updates collision detection).
+        world.detect_collisions(&(), &());
         let planes = resolved.arena.planes();
         Ok(Simulation {
             planes,

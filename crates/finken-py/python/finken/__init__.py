@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from finken._finken import FinkenError, ScenarioError, SimulationError
+from finken._finken import FinkenError, ScenarioError, Simulation, SimulationError
 from finken._finken import check as _check
 from finken._finken import run as _run
 from finken._finken import scenario_toml as _scenario_toml
@@ -28,6 +28,7 @@ __all__ = [
     "Readings",
     "RunResult",
     "ScenarioError",
+    "Simulation",
     "SimulationError",
     "check",
     "run",
