@@ -149,3 +149,14 @@ fn real_experiment_4_shows_disturbances() {
     let (_, _, _, corrupted) = outcomes(builtin("real-4"), 3, 120.0);
     assert!(corrupted > 0.03, "corrupted {corrupted:.3}");
 }
+
+#[test]
+fn every_builtin_scenario_runs() {
+    // shortened to 2 s each: every built-in builds, steps and summarises
+    for name in builtin::scenario_names() {
+        let s = summary(builtin::load(name).unwrap(), 1, 2.0);
+        assert_eq!(s.scenario, name);
+        assert_eq!(s.steps, 800, "{name}");
+        assert!(!s.copters.is_empty());
+    }
+}
