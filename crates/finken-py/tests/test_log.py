@@ -69,3 +69,25 @@ def test_a_killed_run_leaves_a_readable_log(tmp_path):
         except (McapError, EOFError, ValueError, struct.error):
             pass  # the record cut off by the kill
     assert messages > 1000, f"only {messages} messages readable"
+
+
+def test_sigint_and_sigterm_finish_the_log(tmp_path):
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        log = tmp_path / f"stopped-{sig}.mcap"
+        p = subprocess.Popen([finken_bin(), "run", "real-2", "--duration", "100000", "--out", str(log), "--json"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.time() + 30
+        while time.time() < deadline and (not log.exists() or log.stat().st_size < 500_000):
+            time.sleep(0.1)
+        p.send_signal(sig)
+        out, err = p.communicate(timeout=30)
+        assert p.returncode == 130, err
+        assert "interrupted at" in err
+        summary = json.loads(out)
+        assert summary["completed"] is False and 0 < summary["sim_seconds"] < 100000
+        with open(log, "rb") as f:
+            reader = make_reader(f)
+            stats = reader.get_summary().statistics  # a finished file has its summary
+            assert stats.message_count > 1000
+            poses = sum(1 for _ in reader.iter_messages(topics=["/truth/pose"]))
+        assert poses >= 2 * int(summary["sim_seconds"] * 50)

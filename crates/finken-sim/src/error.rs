@@ -55,6 +55,9 @@ pub enum Error {
         /// The built-in names.
         known: String,
     },
+    /// The run was stopped (Ctrl-C, SIGTERM) before its end.
+    #[error("interrupted")]
+    Interrupted,
     /// The log could not be written.
     #[error("log {path}: {message}")]
     Log {

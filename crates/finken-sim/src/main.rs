@@ -52,6 +52,48 @@ enum Command {
     },
 }
 
+/// Ctrl-C and SIGTERM: the run stops at the next step and finishes its log.
+#[cfg(unix)]
+mod interrupt {
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    static STOP: AtomicBool = AtomicBool::new(false);
+    const SIGINT: i32 = 2;
+    const SIGTERM: i32 = 15;
+
+    extern "C" fn on_signal(_signum: i32) {
+        // an atomic store is async-signal-safe
+        STOP.store(true, Ordering::SeqCst);
+    }
+
+    unsafe extern "C" {
+        // POSIX signal(2), from the C library every Rust program on unix links
+        fn signal(signum: i32, handler: extern "C" fn(i32)) -> usize;
+    }
+
+    /// Installs the handler for SIGINT and SIGTERM.
+    pub fn install() {
+        // SAFETY: `on_signal` only stores to an atomic, which is allowed in a handler.
+        unsafe {
+            signal(SIGINT, on_signal);
+            signal(SIGTERM, on_signal);
+        }
+    }
+
+    /// Whether a signal asked the run to stop.
+    pub fn requested() -> bool {
+        STOP.load(Ordering::Relaxed)
+    }
+}
+
+#[cfg(not(unix))]
+mod interrupt {
+    pub fn install() {}
+    pub fn requested() -> bool {
+        false
+    }
+}
+
 fn print_summary(s: &Summary) {
     println!(
         "{}: seed {}, {:.1} s simulated in {:.2} s ({:.1}x real time), state hash {}",
@@ -146,7 +188,8 @@ fn main() -> ExitCode {
                 scenario_toml: text,
                 threads,
             };
-            let s = run(resolved, &opts, &|| false)?;
+            interrupt::install();
+            let s = run(resolved, &opts, &interrupt::requested)?;
             let text = serde_json::to_string_pretty(&s).unwrap_or_default();
             if let Some(p) = summary {
                 std::fs::write(&p, &text).map_err(|source| finken_sim::Error::Io {
@@ -159,11 +202,20 @@ fn main() -> ExitCode {
             } else {
                 print_summary(&s);
             }
+            if !s.completed {
+                eprintln!(
+                    "finken: interrupted at {:.2} s of simulated time; the log and summary hold what ran",
+                    s.sim_seconds
+                );
+                return Err(finken_sim::Error::Interrupted);
+            }
             Ok(())
         }
     })();
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // interrupted: the message is out, the log finished; 130 as a shell reports SIGINT
+        Err(finken_sim::Error::Interrupted) => ExitCode::from(130),
         Err(e) => {
             eprintln!("error: {e}");
             match e {

@@ -88,6 +88,8 @@ pub struct Summary {
     pub real_time_factor: f64,
     /// Physics steps.
     pub steps: u64,
+    /// Whether the run reached its duration (false: interrupted).
+    pub completed: bool,
     /// Per copter.
     pub copters: Vec<CopterSummary>,
     /// Hash of the final state and the order of events, as 16 hex digits.
@@ -109,6 +111,7 @@ pub fn summarize(sim: &Simulation, wall: Duration) -> Summary {
             f64::INFINITY
         },
         steps: sim.steps(),
+        completed: sim.steps() >= sim.total_steps(),
         copters: sim
             .copters
             .iter()
