@@ -233,14 +233,15 @@ impl Arrival {
     }
 }
 
-/// A ping in the air.
+/// One ping of one sonar: when, from where, along which axis. As an [`Emission`] it is a
+/// sound in the air; as a [`Receiver`] it is the listening window that the ping opens.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Emission {
+pub struct Transducer {
     /// World time of the ping, us.
     pub t_us: f64,
-    /// Emitting copter.
+    /// The copter.
     pub copter: u32,
-    /// Emitting sonar.
+    /// The sonar.
     pub sonar: u8,
     /// Transducer position, world.
     pub pos: [f32; 3],
@@ -249,6 +250,12 @@ pub struct Emission {
     /// The piston's k a.
     pub ka: f32,
 }
+
+/// A ping in the air.
+pub type Emission = Transducer;
+
+/// The receiving side of a window: where the sonar was and where it looked when it pinged.
+pub type Receiver = Transducer;
 
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
@@ -278,23 +285,6 @@ fn reflect_dir(v: [f32; 3], plane: &Plane) -> [f32; 3] {
         v[1] - 2.0 * d * plane.normal[1],
         v[2] - 2.0 * d * plane.normal[2],
     ]
-}
-
-/// The receiving side of a window: where the sonar was and where it looked when it pinged.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Receiver {
-    /// Receiving copter.
-    pub copter: u32,
-    /// Receiving sonar.
-    pub sonar: u8,
-    /// World time of its ping, us.
-    pub t_us: f64,
-    /// Transducer position.
-    pub pos: [f32; 3],
-    /// Beam axis, unit.
-    pub axis: [f32; 3],
-    /// The piston's k a.
-    pub ka: f32,
 }
 
 impl ChannelParams {
