@@ -42,6 +42,10 @@ enum Command {
         /// Threads for sensing and flight software (results are identical for any count).
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// With SCENARIO `hall`: this many copters hovering with Wall-Avoid in a hall sized
+        /// for one per 4 square metres (default 100; 10 s unless --duration).
+        #[arg(long)]
+        copters: Option<usize>,
     },
     /// List the built-in scenarios.
     List,
@@ -157,15 +161,41 @@ fn main() -> ExitCode {
             realtime,
             json,
             threads,
+            copters,
         } => {
             let name = scenario.unwrap_or_else(|| builtin::DEFAULT_SCENARIO.to_string());
-            let resolved = builtin::load(&name)?;
-            let text = builtin::SCENARIOS
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(_, t)| t.to_string())
-                .or_else(|| std::fs::read_to_string(&name).ok())
-                .unwrap_or_default();
+            let cli_error = |field: &str, message: &str| {
+                finken_sim::Error::Input(finken_sim::InputError {
+                    location: finken_sim::error::Location {
+                        file: "<command line>".into(),
+                        line: 1,
+                        column: 1,
+                    },
+                    field: field.into(),
+                    message: message.into(),
+                })
+            };
+            let (resolved, text) = if name == "hall" {
+                let n = copters.unwrap_or(100);
+                if n == 0 || n > 1_000_000 {
+                    return Err(cli_error("--copters", "must be between 1 and 1 000 000"));
+                }
+                let r = builtin::hall_scenario(n, duration.unwrap_or(10.0), seed.unwrap_or(1));
+                let text = toml::to_string(&r.scenario).unwrap_or_default();
+                (r, text)
+            } else {
+                if copters.is_some() {
+                    return Err(cli_error("--copters", "applies only to `finken run hall`"));
+                }
+                let r = builtin::load(&name)?;
+                let text = builtin::SCENARIOS
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|(_, t)| t.to_string())
+                    .or_else(|| std::fs::read_to_string(&name).ok())
+                    .unwrap_or_default();
+                (r, text)
+            };
             if let Some(d) = duration
                 && !(d.is_finite() && d > 0.0)
             {

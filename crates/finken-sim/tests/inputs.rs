@@ -142,5 +142,30 @@ fn the_command_line_reports_errors_without_a_backtrace() {
     let out = Command::new(exe).arg("check").arg(&good).output().unwrap();
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("is valid"));
+    // the scaling case: `finken run hall --copters N`
+    let out = Command::new(exe)
+        .args([
+            "run",
+            "hall",
+            "--copters",
+            "4",
+            "--duration",
+            "0.5",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(summary.matches("\"id\"").count(), 4, "{summary}");
+    let out = Command::new(exe)
+        .args(["run", "sim-1", "--copters", "4"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
     std::fs::remove_dir_all(&dir).ok();
 }
