@@ -34,9 +34,11 @@ __all__ = [
     "run",
     "scenario_toml",
     "scenarios",
+    "sweep",
 ]
 
 SONARS = ("front", "right", "back", "left")
+
 
 
 def scenarios() -> list[str]:
@@ -133,3 +135,6 @@ def run(
         summary=json.loads(out["summary_json"]),
         state_hash=out["state_hash"],
     )
+
+
+from finken.sweeps import sweep  # noqa: E402  (re-exported; it imports finken lazily)
