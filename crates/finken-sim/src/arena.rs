@@ -130,6 +130,9 @@ pub enum Surface {
     Obstacle(u32),
     /// Copter number n (index in the scenario).
     Copter(u32),
+    /// Not a surface: the copter's state became NaN or infinite (an absurd parameter, a
+    /// fault); it was taken out of the simulation so that it poisons nothing else.
+    NonFinite,
 }
 
 impl Surface {
@@ -145,6 +148,7 @@ impl Surface {
             Surface::Box(i) => format!("box {i}"),
             Surface::Obstacle(i) => format!("obstacle {i}"),
             Surface::Copter(i) => format!("copter {i}"),
+            Surface::NonFinite => "non-finite state".into(),
         }
     }
 
@@ -160,6 +164,7 @@ impl Surface {
             Surface::Box(n) => (6, n),
             Surface::Obstacle(n) => (7, n),
             Surface::Copter(n) => (8, n),
+            Surface::NonFinite => (9, 0),
         };
         (kind << 32) | n as u128
     }
@@ -176,6 +181,7 @@ impl Surface {
             5 => Surface::Ceiling,
             6 => Surface::Box(n),
             7 => Surface::Obstacle(n),
+            9 => Surface::NonFinite,
             _ => Surface::Copter(n),
         }
     }

@@ -599,7 +599,66 @@ impl Simulation {
         self.timings
     }
 
+    /// Sets a copter's linear velocity (world frame, m/s): for fault injection and tests.
+    pub fn set_velocity(&mut self, i: usize, linvel: [f32; 3]) {
+        if let Some(c) = self.copters.get(i) {
+            self.world.bodies[c.body].set_linvel(vec3(linvel), true);
+        }
+    }
+
+    /// Marks copters whose state went non-finite as failed. rapier quarantines such bodies
+    /// itself (disables them, rolls back their pose, zeroes their velocity, so no contact
+    /// carries the NaN to others) and reports them; finken records them, in copter order.
+    fn isolate_non_finite(&mut self) {
+        let time_s = self.time_s();
+        let mut failed: Vec<usize> = self
+            .world
+            .quarantine()
+            .bodies()
+            .iter()
+            .filter_map(
+                |h| match Surface::from_user_data(self.world.bodies.get(*h)?.user_data) {
+                    Surface::Copter(i) => Some(i as usize),
+                    _ => None,
+                },
+            )
+            .collect();
+        // a state that is non-finite without rapier noticing (defensive)
+        for (i, c) in self.copters.iter().enumerate() {
+            let b = &self.world.bodies[c.body];
+            let p = b.position();
+            let finite = p.translation.is_finite()
+                && p.rotation.is_finite()
+                && b.linvel().is_finite()
+                && b.angvel().is_finite();
+            if !finite {
+                failed.push(i);
+            }
+        }
+        failed.sort_unstable();
+        failed.dedup();
+        for i in failed {
+            if i >= self.copters.len() || self.copters[i].crash.is_some() {
+                continue;
+            }
+            let body = self.copters[i].body;
+            self.world.bodies[body].set_enabled(false);
+            let crash = Crash {
+                time_s,
+                cause: Surface::NonFinite,
+                speed: 0.0,
+            };
+            self.copters[i].crash = Some(crash);
+            self.events.push(Event {
+                step: self.step,
+                copter: i as u32,
+                kind: EventKind::Crashed(crash),
+            });
+        }
+    }
+
     fn detect_crashes(&mut self) {
+        self.isolate_non_finite();
         let s = &self.resolved.scenario;
         let time_s = self.time_s();
         for i in 0..self.copters.len() {
@@ -664,6 +723,9 @@ impl Simulation {
         let nearest = nearest_distances(&positions);
         for (i, c) in self.copters.iter_mut().enumerate() {
             let p = positions[i];
+            if !p.is_finite() {
+                continue; // a copter taken out for a non-finite state adds no statistics
+            }
             c.stats.add(p.x, p.y);
             c.stats.min_wall_distance = c
                 .stats

@@ -198,3 +198,46 @@ fn downwash_pushes_the_copter_below_down_and_leaves_side_by_side_alone() {
     let side = |on: bool| run_for(scenario(&stacked(1.5, on)), 3.0, |_| {}).state_hash();
     assert_eq!(side(true), side(false));
 }
+
+#[test]
+fn a_non_finite_copter_is_taken_out_and_poisons_nothing() {
+    let text = r#"
+name = "nan"
+arena = "finken-lab"
+duration_s = 4.0
+[[copters]]
+id = "bad"
+position = [1.5, 1.5]
+start = "hover"
+[[copters]]
+id = "good"
+position = [2.5, 1.5]
+start = "hover"
+"#;
+    let mut sim = finken_sim::Simulation::new(scenario(text)).unwrap();
+    for _ in 0..400 {
+        sim.step();
+    }
+    sim.set_velocity(0, [f32::NAN, 0.0, 0.0]);
+    for _ in 0..800 {
+        sim.step();
+        let p = sim.pose(1).translation;
+        assert!(
+            p.is_finite(),
+            "the good copter was poisoned at {} s",
+            sim.time_s()
+        );
+    }
+    let bad = sim.copters[0].crash.expect("not marked");
+    assert_eq!(bad.cause, Surface::NonFinite);
+    assert!((bad.time_s - 1.0).abs() < 0.01, "{}", bad.time_s);
+    assert!(sim.copters[1].crash.is_none());
+    let s = finken_sim::run::summarize(&sim, std::time::Duration::from_secs(1));
+    assert_eq!(
+        s.copters[0].crash_cause.as_deref(),
+        Some("non-finite state")
+    );
+    assert!(s.copters[0].mean_x.is_finite() && s.copters[1].mean_x.is_finite());
+    let json = serde_json::to_string(&s).unwrap();
+    assert!(json.contains("non-finite state"));
+}
