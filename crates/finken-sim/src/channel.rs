@@ -349,17 +349,20 @@ impl ChannelParams {
         })
     }
 
-    /// A foreign emission heard directly, if it arrives inside the window and above the
-    /// threshold. `clear` tells whether the line of sight is free.
-    pub fn direct(
+    /// The path of a ping from a source at `pos` looking along `axis` (the emitter, or its
+    /// image in a wall) to the receiver: arrival delay in the window and level before any
+    /// wall loss, or None if it is too long or outside the window.
+    fn foreign_path(
         &self,
         r: &Receiver,
         e: &Emission,
-        clear: &dyn Fn([f32; 3], [f32; 3]) -> bool,
-    ) -> Option<Arrival> {
-        let v = sub(e.pos, r.pos);
+        pos: [f32; 3],
+        axis: [f32; 3],
+        max_path: f32,
+    ) -> Option<(f64, f32)> {
+        let v = sub(pos, r.pos);
         let d = norm(v);
-        if d > self.max_path() {
+        if d > max_path {
             return None;
         }
         let delay = e.t_us + self.flight_us(d) - r.t_us;
@@ -367,10 +370,24 @@ impl ChannelParams {
             return None;
         }
         let cos_rx = dot(r.axis, v) / d.max(1e-6);
-        let cos_tx = -dot(e.axis, v) / d.max(1e-6);
+        let cos_tx = -dot(axis, v) / d.max(1e-6);
         let level =
             self.source_level_db + directivity_db(e.ka, cos_tx) + directivity_db(r.ka, cos_rx)
                 - self.tl(d);
+        Some((delay, level))
+    }
+
+    /// A foreign emission heard directly, if it arrives inside the window and above the
+    /// threshold. `clear` tells whether the line of sight is free; `max_path` is
+    /// [`ChannelParams::max_path`], computed once by the caller.
+    pub fn direct(
+        &self,
+        r: &Receiver,
+        e: &Emission,
+        max_path: f32,
+        clear: &dyn Fn([f32; 3], [f32; 3]) -> bool,
+    ) -> Option<Arrival> {
+        let (delay, level) = self.foreign_path(r, e, e.pos, e.axis, max_path)?;
         (level >= self.threshold_db && clear(r.pos, e.pos)).then_some(Arrival {
             delay_us: delay,
             level_db: level,
@@ -383,7 +400,13 @@ impl ChannelParams {
     }
 
     /// A foreign emission after one reflection off `plane` (image source).
-    pub fn reflected(&self, r: &Receiver, e: &Emission, plane: &Plane) -> Option<Arrival> {
+    pub fn reflected(
+        &self,
+        r: &Receiver,
+        e: &Emission,
+        plane: &Plane,
+        max_path: f32,
+    ) -> Option<Arrival> {
         // both must be in front of the plane
         if dot(plane.normal, e.pos) - plane.offset <= 0.0
             || dot(plane.normal, r.pos) - plane.offset <= 0.0
@@ -392,21 +415,8 @@ impl ChannelParams {
         }
         let img = reflect_point(e.pos, plane);
         let img_axis = reflect_dir(e.axis, plane);
-        let v = sub(img, r.pos);
-        let d = norm(v);
-        if d > self.max_path() {
-            return None;
-        }
-        let delay = e.t_us + self.flight_us(d) - r.t_us;
-        if !in_window(delay) {
-            return None;
-        }
-        let cos_rx = dot(r.axis, v) / d.max(1e-6);
-        let cos_tx = -dot(img_axis, v) / d.max(1e-6);
-        let level =
-            self.source_level_db + directivity_db(e.ka, cos_tx) + directivity_db(r.ka, cos_rx)
-                - self.tl(d)
-                - self.material_loss(plane.material);
+        let (delay, level) = self.foreign_path(r, e, img, img_axis, max_path)?;
+        let level = level - self.material_loss(plane.material);
         (level >= self.threshold_db).then_some(Arrival {
             delay_us: delay,
             level_db: level,

@@ -271,8 +271,9 @@ impl SenseContext<'_> {
         let ch = self.channel;
         let mut best = w.own;
         if ch.enabled {
+            let max_path = ch.max_path();
             self.emission_grid
-                .for_each_near(w.receiver.pos, ch.max_path(), |i| {
+                .for_each_near(w.receiver.pos, max_path, |i| {
                     let e = &self.emissions[i as usize];
                     if e.copter == w.receiver.copter && e.sonar == w.receiver.sonar {
                         return;
@@ -283,12 +284,12 @@ impl SenseContext<'_> {
                     let target = Some(e.copter);
                     let clear =
                         |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.body, target);
-                    if let Some(a) = ch.direct(&w.receiver, e, &clear) {
+                    if let Some(a) = ch.direct(&w.receiver, e, max_path, &clear) {
                         best = Arrival::earliest(best, a);
                     }
                     if ch.reflections {
                         for plane in self.planes {
-                            if let Some(a) = ch.reflected(&w.receiver, e, plane) {
+                            if let Some(a) = ch.reflected(&w.receiver, e, plane, max_path) {
                                 best = Arrival::earliest(best, a);
                             }
                         }

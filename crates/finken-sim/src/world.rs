@@ -643,23 +643,30 @@ impl Simulation {
             }
             let body = self.copters[i].body;
             self.world.bodies[body].set_enabled(false);
-            let crash = Crash {
-                time_s,
-                cause: Surface::NonFinite,
-                speed: 0.0,
-            };
-            self.copters[i].crash = Some(crash);
-            self.events.push(Event {
-                step: self.step,
-                copter: i as u32,
-                kind: EventKind::Crashed(crash),
-            });
+            self.mark_crashed(
+                i,
+                Crash {
+                    time_s,
+                    cause: Surface::NonFinite,
+                    speed: 0.0,
+                },
+            );
         }
+    }
+
+    /// Records a crash of copter `i` and its event.
+    fn mark_crashed(&mut self, i: usize, crash: Crash) {
+        self.copters[i].crash = Some(crash);
+        self.events.push(Event {
+            step: self.step,
+            copter: i as u32,
+            kind: EventKind::Crashed(crash),
+        });
     }
 
     fn detect_crashes(&mut self) {
         self.isolate_non_finite();
-        let s = &self.resolved.scenario;
+        let crash_speed = self.resolved.scenario.crash_speed;
         let time_s = self.time_s();
         for i in 0..self.copters.len() {
             let c = &self.copters[i];
@@ -690,7 +697,7 @@ impl Simulation {
                     let limit = if surface == Surface::Floor {
                         FLOOR_CRASH_SPEED
                     } else {
-                        s.crash_speed
+                        crash_speed
                     };
                     if speed > limit && hit.is_none_or(|(_, v)| speed > v) {
                         hit = Some((surface, speed));
@@ -698,17 +705,14 @@ impl Simulation {
                 }
             }
             if let Some((cause, speed)) = hit {
-                let crash = Crash {
-                    time_s,
-                    cause,
-                    speed,
-                };
-                self.copters[i].crash = Some(crash);
-                self.events.push(Event {
-                    step: self.step,
-                    copter: i as u32,
-                    kind: EventKind::Crashed(crash),
-                });
+                self.mark_crashed(
+                    i,
+                    Crash {
+                        time_s,
+                        cause,
+                        speed,
+                    },
+                );
             }
         }
     }
