@@ -96,6 +96,7 @@ fn simulate(
     let track_hz = resolved.scenario.log.tracking_hz;
     let mut sim = finken_sim::Simulation::new(resolved)?;
     sim.set_threads(threads);
+    sim.set_record_readings(record_readings);
     let n = sim.copters.len();
     let total = sim.total_steps();
     let mut rec = Recording {

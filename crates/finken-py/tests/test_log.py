@@ -11,6 +11,15 @@ import time
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
+from mcap.decoder import DecoderFactory as McapDecoderFactory
+from mcap_protobuf.decoder import DecoderFactory
+
+
+class JsonDecoderFactory(McapDecoderFactory):
+    """Decodes finken's JSON topics."""
+
+    def decoder_for(self, message_encoding, schema):
+        return json.loads if message_encoding == "json" else None
 
 
 def finken_bin() -> str:
@@ -27,16 +36,24 @@ def test_log_validates_and_counts_match(tmp_path):
     )
     summary = json.loads(out.stdout)
     counts: dict[str, int] = {}
+    scenes: dict[str, list] = {}
+    telemetry = []
     with open(log, "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, decoder_factories=[DecoderFactory(), JsonDecoderFactory()])
         meta = [m for m in reader.iter_metadata() if m.name == "scenario"]
         assert meta and meta[0].metadata["name"] == "real-2" and meta[0].metadata["seed"] == "2"
-        for schema, channel, message in reader.iter_messages():
-            assert schema.encoding == "jsonschema"
-            json.loads(schema.data)
-            body = json.loads(message.data)
-            assert "copter" in body
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if schema.encoding == "jsonschema":
+                json.loads(schema.data)
+                body = json.loads(message.data)
+                assert "copter" in body
+                if channel.topic == "/telemetry/finken_sensor_model":
+                    telemetry.append(body)
+            else:
+                # Foxglove's own schemas, decoded by the protobuf descriptors in the log
+                assert schema.encoding == "protobuf" and schema.name.startswith("foxglove.")
+                scenes.setdefault(channel.topic, []).append(decoded)
     samples = 5 * 50 + 1  # 50 Hz over 5 s, both ends
     assert counts["/truth/pose"] == 2 * samples
     assert counts["/onboard/state"] == 2 * samples
@@ -44,6 +61,23 @@ def test_log_validates_and_counts_match(tmp_path):
     assert counts["/sonar/readings"] == readings
     crashes = sum(c["crashed"] for c in summary["copters"])
     assert counts.get("/events", 0) == crashes
+    # the 3D scene: the arena once, both copters drawn, their frames at the tracking rate
+    assert counts["/scene/arena"] == 1
+    arena = scenes["/scene/arena"][0].entities[0]
+    assert arena.frame_id == "world" and len(arena.cubes) == 5  # four walls and the floor
+    assert {e.id for e in scenes["/scene/copters"][0].entities} == {c["id"] for c in summary["copters"]}
+    assert counts["/tf"] == samples
+    tf = scenes["/tf"][-1].transforms
+    assert [t.child_frame_id for t in tf] == [c["id"] for c in summary["copters"]]
+    assert all(t.parent_frame_id == "world" for t in tf)
+    assert counts["/scene/sonars"] == 5 * 10 + 1  # 10 Hz
+    # telemetry: every delivered FINKEN_SENSOR_MODEL is a message, received after it was sent
+    delivered = sum(c["telemetry"]["delivered"] for c in summary["copters"])
+    assert len(telemetry) == delivered and delivered > 0
+    # 10 Hz per copter over 5 s, less those due before a copter's clock reached the period
+    assert all(45 <= c["telemetry"]["queued"] <= 50 for c in summary["copters"])
+    assert all(t["received_t"] >= t["sent_t"] + 2 * 78 / 3840 - 1e-9 for t in telemetry)
+    assert all(len(t["sonars_cm"]) == 4 and len(t["attitude"]) == 3 for t in telemetry)
 
 
 def test_a_killed_run_leaves_a_readable_log(tmp_path):

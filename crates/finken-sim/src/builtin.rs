@@ -202,6 +202,11 @@ pub fn hall_scenario(n: usize, duration_s: f64, seed: u64) -> Resolved {
         log: crate::scenario::LogSpec::default(),
         channel: crate::channel::ChannelParams::default(),
         downwash: crate::downwash::DownwashParams::default(),
+        // one ground station cannot hear thousands of copters: the hall studies the swarm
+        telemetry: crate::telemetry::TelemetryParams {
+            enabled: false,
+            ..Default::default()
+        },
         copters,
     };
     Resolved { scenario, arena }

@@ -18,8 +18,10 @@ pub mod log;
 pub mod onboard;
 pub mod run;
 pub mod scenario;
+pub mod scene;
 pub mod sensing;
 pub mod sonar;
+pub mod telemetry;
 pub mod toml_span;
 pub mod world;
 

@@ -1,14 +1,22 @@
 //! The MCAP log of a run: ground-truth poses at the tracking rate, the copters' sonar
-//! readings and set-points, and events, as JSON messages with JSON schemas; the scenario as
-//! metadata. Chunks are zstd-compressed.
+//! readings and set-points, events and the telemetry the ground station received, as JSON
+//! messages with JSON schemas; the scenario as metadata; and a Foxglove 3D scene (arena,
+//! copters, their frames, their sonar rays) in the `foxglove` crate's protobuf schemas.
+//! Chunks are zstd-compressed.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
+use foxglove::Encode;
+
 use crate::error::Error;
+use crate::scene;
 use crate::world::{EventKind, Simulation};
+
+/// Rate of the scene's sonar rays, Hz (the 3D view needs no more).
+const RAY_HZ: f64 = 10.0;
 
 /// An open log.
 pub struct Log {
@@ -18,13 +26,21 @@ pub struct Log {
     state: u16,
     events: u16,
     sonar: u16,
+    telemetry: u16,
+    tf: u16,
+    scene_copters: u16,
+    scene_sonars: u16,
     sequence: u32,
     events_written: usize,
+    crashed_drawn: Vec<bool>,
+    next_rays: u64,
+    buf: Vec<u8>,
 }
 
 const POSE_SCHEMA: &str = r#"{"type":"object","title":"finken.Pose","properties":{"copter":{"type":"string"},"t":{"type":"number"},"position":{"type":"array","items":{"type":"number"}},"orientation":{"type":"array","items":{"type":"number"},"description":"quaternion x, y, z, w, world from body (FLU)"},"velocity":{"type":"array","items":{"type":"number"}},"crashed":{"type":"boolean"}}}"#;
 const STATE_SCHEMA: &str = r#"{"type":"object","title":"finken.OnboardState","properties":{"copter":{"type":"string"},"t":{"type":"number"},"sonar_raw":{"type":"array","items":{"type":"number"},"description":"front, right, back, left, m"},"sonar_filtered":{"type":"array","items":{"type":"number"}},"height_estimate":{"type":"number"},"setpoint_roll":{"type":"number"},"setpoint_pitch":{"type":"number"},"collective":{"type":"number"},"motors":{"type":"array","items":{"type":"number"}}}}"#;
 const SONAR_SCHEMA: &str = r#"{"type":"object","title":"finken.SonarReading","properties":{"copter":{"type":"string"},"t":{"type":"number","description":"world time of the ping, s"},"sonar":{"type":"string"},"metres":{"type":"number"},"source":{"type":"string","description":"own, foreign_direct, foreign_reflection or none"},"emitter":{"type":["string","null"]}}}"#;
+const TELEMETRY_SCHEMA: &str = r#"{"type":"object","title":"finken.FinkenSensorModel","description":"FINKEN_SENSOR_MODEL as the ground station received it over the 38400-baud link","properties":{"copter":{"type":"string"},"sent_t":{"type":"number","description":"world time the copter queued it, s"},"received_t":{"type":"number","description":"world time its last byte reached the ground station, s"},"sonars_cm":{"type":"array","items":{"type":"integer"},"description":"front, right, left, back (the message's order)"},"diff_cm":{"type":"array","items":{"type":"integer"},"description":"front - back, left - right (filtered)"},"position":{"type":"array","items":{"type":"number"}},"attitude":{"type":"array","items":{"type":"number"},"description":"pitch, roll, yaw, rad"},"velocity":{"type":"array","items":{"type":"number"}},"rates":{"type":"array","items":{"type":"number"}},"accel":{"type":"array","items":{"type":"number"}}}}"#;
 const EVENT_SCHEMA: &str = r#"{"type":"object","title":"finken.Event","properties":{"copter":{"type":"string"},"t":{"type":"number"},"kind":{"type":"string"},"cause":{"type":"string"},"speed":{"type":"number"}}}"#;
 
 fn log_err(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -35,13 +51,10 @@ fn log_err(path: &Path, e: impl std::fmt::Display) -> Error {
 }
 
 impl Log {
-    /// Creates the log and writes the scenario as metadata.
-    pub fn create(
-        path: &Path,
-        scenario_toml: &str,
-        scenario_name: &str,
-        seed: u64,
-    ) -> crate::Result<Log> {
+    /// Creates the log, writes the scenario as metadata and the scene's arena and copters.
+    pub fn create(path: &Path, scenario_toml: &str, sim: &Simulation) -> crate::Result<Log> {
+        let scenario_name = sim.resolved.scenario.name.as_str();
+        let seed = sim.resolved.scenario.seed;
         let file = File::create(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
@@ -65,6 +78,40 @@ impl Log {
         let state = channel("/onboard/state", "finken.OnboardState", STATE_SCHEMA)?;
         let events = channel("/events", "finken.Event", EVENT_SCHEMA)?;
         let sonar = channel("/sonar/readings", "finken.SonarReading", SONAR_SCHEMA)?;
+        let telemetry = channel(
+            "/telemetry/finken_sensor_model",
+            "finken.FinkenSensorModel",
+            TELEMETRY_SCHEMA,
+        )?;
+        let mut fg = |topic: &str, schema: Option<foxglove::Schema>, encoding: String| {
+            let schema = schema.ok_or_else(|| log_err(path, "foxglove schema missing"))?;
+            let sid = writer
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .map_err(|e| log_err(path, e))?;
+            writer
+                .add_channel(sid, topic, &encoding, &BTreeMap::new())
+                .map_err(|e| log_err(path, e))
+        };
+        let tf = fg(
+            "/tf",
+            foxglove::schemas::FrameTransforms::get_schema(),
+            foxglove::schemas::FrameTransforms::get_message_encoding(),
+        )?;
+        let scene_arena = fg(
+            "/scene/arena",
+            foxglove::schemas::SceneUpdate::get_schema(),
+            foxglove::schemas::SceneUpdate::get_message_encoding(),
+        )?;
+        let scene_copters = fg(
+            "/scene/copters",
+            foxglove::schemas::SceneUpdate::get_schema(),
+            foxglove::schemas::SceneUpdate::get_message_encoding(),
+        )?;
+        let scene_sonars = fg(
+            "/scene/sonars",
+            foxglove::schemas::SceneUpdate::get_schema(),
+            foxglove::schemas::SceneUpdate::get_message_encoding(),
+        )?;
         let mut meta = BTreeMap::new();
         meta.insert("name".to_string(), scenario_name.to_string());
         meta.insert("seed".to_string(), seed.to_string());
@@ -75,20 +122,42 @@ impl Log {
                 metadata: meta,
             })
             .map_err(|e| log_err(path, e))?;
-        Ok(Log {
+        let mut log = Log {
             path: path.to_path_buf(),
             writer,
             pose,
             state,
             events,
             sonar,
+            telemetry,
+            tf,
+            scene_copters,
+            scene_sonars,
             sequence: 0,
             events_written: 0,
-        })
+            crashed_drawn: vec![false; sim.copters.len()],
+            next_rays: 0,
+            buf: Vec::new(),
+        };
+        log.write_fg(scene_arena, 0.0, &scene::arena_update(&sim.resolved.arena))?;
+        let copters = sim
+            .copters
+            .iter()
+            .map(|c| scene::copter_entity(&c.spec.id, &c.airframe, false, 0.0))
+            .collect();
+        log.write_fg(
+            scene_copters,
+            0.0,
+            &foxglove::schemas::SceneUpdate {
+                deletions: Vec::new(),
+                entities: copters,
+            },
+        )?;
+        Ok(log)
     }
 
-    fn write(&mut self, channel: u16, t_s: f64, value: &serde_json::Value) -> crate::Result<()> {
-        let ns = (t_s * 1e9).round() as u64;
+    fn header(&mut self, channel: u16, t_s: f64) -> mcap::records::MessageHeader {
+        let ns = (t_s.max(0.0) * 1e9).round() as u64;
         let header = mcap::records::MessageHeader {
             channel_id: channel,
             sequence: self.sequence,
@@ -96,6 +165,21 @@ impl Log {
             publish_time: ns,
         };
         self.sequence = self.sequence.wrapping_add(1);
+        header
+    }
+
+    fn write_fg(&mut self, channel: u16, t_s: f64, msg: &impl Encode) -> crate::Result<()> {
+        let header = self.header(channel, t_s);
+        self.buf.clear();
+        msg.encode(&mut self.buf)
+            .map_err(|e| log_err(&self.path, e))?;
+        self.writer
+            .write_to_known_channel(&header, &self.buf)
+            .map_err(|e| log_err(&self.path, e))
+    }
+
+    fn write(&mut self, channel: u16, t_s: f64, value: &serde_json::Value) -> crate::Result<()> {
+        let header = self.header(channel, t_s);
         let bytes = serde_json::to_vec(value).map_err(|e| log_err(&self.path, e))?;
         self.writer
             .write_to_known_channel(&header, &bytes)
@@ -122,6 +206,19 @@ impl Log {
                 });
                 self.write(self.sonar, r.t_s.max(0.0), &msg)?;
             }
+        }
+        let received = sim
+            .link_mut()
+            .map(|l| std::mem::take(&mut l.received))
+            .unwrap_or_default();
+        for r in received {
+            let Some(m) = r.content else { continue };
+            let msg = serde_json::json!({
+                "copter": ids[r.copter as usize], "sent_t": r.sent_s, "received_t": r.received_s,
+                "sonars_cm": m.sonars_cm, "diff_cm": m.diff_cm, "position": m.position,
+                "attitude": m.attitude, "velocity": m.velocity, "rates": m.rates, "accel": m.accel,
+            });
+            self.write(self.telemetry, r.received_s, &msg)?;
         }
         Ok(())
     }
@@ -153,6 +250,61 @@ impl Log {
                 "imu_attitude": c.imu_output[0], "imu_rates": c.imu_output[1], "imu_accel": c.imu_output[2],
             });
             self.write(self.state, t, &msg)?;
+        }
+        let tf = scene::frame_transforms(
+            t,
+            sim.copters.iter().enumerate().map(|(i, c)| {
+                let p = sim.pose(i);
+                let r = p.rotation;
+                (
+                    c.spec.id.as_str(),
+                    p.translation.to_array(),
+                    [r.x, r.y, r.z, r.w],
+                )
+            }),
+        );
+        self.write_fg(self.tf, t, &tf)?;
+        let mut redraw = Vec::new();
+        for (i, c) in sim.copters.iter().enumerate() {
+            if c.crash.is_some() && !self.crashed_drawn[i] {
+                self.crashed_drawn[i] = true;
+                redraw.push(scene::copter_entity(&c.spec.id, &c.airframe, true, t));
+            }
+        }
+        if !redraw.is_empty() {
+            let update = foxglove::schemas::SceneUpdate {
+                deletions: Vec::new(),
+                entities: redraw,
+            };
+            self.write_fg(self.scene_copters, t, &update)?;
+        }
+        if self.next_rays as f64 / RAY_HZ <= t {
+            self.next_rays = (t * RAY_HZ).floor() as u64 + 1;
+            let entities = sim
+                .copters
+                .iter()
+                .filter(|c| c.crash.is_none())
+                .map(|c| {
+                    let rays: Vec<_> = finken_core::Sonar::ALL
+                        .iter()
+                        .map(|s| {
+                            let kind = match c.last_source[s.index()] {
+                                crate::channel::Source::None => scene::RayKind::NoEcho,
+                                crate::channel::Source::Own => scene::RayKind::Own,
+                                _ => scene::RayKind::Foreign,
+                            };
+                            let axis = crate::sonar::axis_flu(*s);
+                            (axis, c.onboard.raw_readings()[*s], kind)
+                        })
+                        .collect();
+                    scene::sonar_entity(&c.spec.id, &rays, t)
+                })
+                .collect();
+            let update = foxglove::schemas::SceneUpdate {
+                deletions: Vec::new(),
+                entities,
+            };
+            self.write_fg(self.scene_sonars, t, &update)?;
         }
         let events = sim.events();
         for e in &events[self.events_written..] {

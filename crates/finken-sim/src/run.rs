@@ -54,6 +54,9 @@ pub struct CopterSummary {
     pub min_copter_distance: Option<f32>,
     /// Per sonar (front, right, back, left): readings and where they came from.
     pub sonars: Vec<SonarSummary>,
+    /// Its telemetry link: messages queued, dropped, delivered, delays (null with the
+    /// link off).
+    pub telemetry: Option<crate::telemetry::LinkCounts>,
 }
 
 /// One sonar's readings by source, in the summary.
@@ -115,7 +118,8 @@ pub fn summarize(sim: &Simulation, wall: Duration) -> Summary {
         copters: sim
             .copters
             .iter()
-            .map(|c| {
+            .enumerate()
+            .map(|(i, c)| {
                 let [mx, my] = c.stats.mean();
                 let [sx, sy] = c.stats.std();
                 CopterSummary {
@@ -147,6 +151,7 @@ pub fn summarize(sim: &Simulation, wall: Duration) -> Summary {
                             }
                         })
                         .collect(),
+                    telemetry: sim.link().map(|l| l.counts[i]),
                 }
             })
             .collect(),
@@ -209,13 +214,9 @@ pub fn run(
     let resolved = apply_overrides(resolved, opts);
     let mut sim = Simulation::new(resolved)?;
     sim.set_threads(opts.threads);
+    sim.set_record_readings(opts.log.is_some());
     let mut log = match &opts.log {
-        Some(p) => Some(Log::create(
-            p,
-            &opts.scenario_toml,
-            &sim.resolved.scenario.name,
-            sim.resolved.scenario.seed,
-        )?),
+        Some(p) => Some(Log::create(p, &opts.scenario_toml, &sim)?),
         None => None,
     };
     let total = sim.total_steps();

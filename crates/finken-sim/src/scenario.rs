@@ -342,6 +342,9 @@ pub struct Scenario {
     /// Rotor downwash on copters below others (off by default).
     #[serde(default)]
     pub downwash: crate::downwash::DownwashParams,
+    /// The telemetry link to the ground station (on by default).
+    #[serde(default)]
+    pub telemetry: crate::telemetry::TelemetryParams,
     /// The copters.
     pub copters: Vec<CopterSpec>,
 }
@@ -500,6 +503,19 @@ impl Scenario {
                 &[key("channel")],
                 "source_level_db must exceed threshold_db, absorption >= 0, foil_noise_range_m > 0",
             );
+        }
+        if let Some((field, msg)) = self.telemetry.check() {
+            let mut path = vec![key("telemetry")];
+            for part in field.split('.') {
+                match part.split_once('[') {
+                    Some((name, idx)) => {
+                        path.push(key(name));
+                        path.push(Seg::Index(idx.trim_end_matches(']').parse().unwrap_or(0)));
+                    }
+                    None => path.push(key(part)),
+                }
+            }
+            return err(&path, msg);
         }
         let dw = &self.downwash;
         if [

@@ -115,6 +115,8 @@ pub struct SenseContext<'a> {
     pub emission_grid: &'a Grid,
     /// The arena.
     pub arena: &'a Arena,
+    /// Keep each reading for the log.
+    pub record_readings: bool,
 }
 
 const NO_ECHO: Arrival = Arrival {
@@ -327,12 +329,15 @@ impl SenseContext<'_> {
         let s = ping.sonar.index();
         let metres = self.reading(c, s, winner, wall_distance);
         c.sonar_counts[s].add(winner.source);
-        c.recent_readings.push(ReadingRecord {
-            t_s: t_us * 1e-6,
-            sonar: ping.sonar,
-            metres,
-            source: winner.source,
-        });
+        c.last_source[s] = winner.source;
+        if self.record_readings {
+            c.recent_readings.push(ReadingRecord {
+                t_s: t_us * 1e-6,
+                sonar: ping.sonar,
+                metres,
+                source: winner.source,
+            });
+        }
         let available = c.world_time_us(ping.available_us).max(0.0) as u64;
         c.onboard.deliver(ping, metres, available);
     }

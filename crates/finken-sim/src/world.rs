@@ -20,6 +20,7 @@ use crate::onboard::Onboard;
 use crate::scenario::{CopterSpec, Mode, Resolved, Start};
 use crate::sensing::{LISTEN_US, OpenWindow, ReadingRecord, SenseContext, SonarCounts};
 use crate::sonar;
+use crate::telemetry::{Link, Message, SensorModel};
 
 /// Cell size of the spatial grids over copters and emissions, m.
 const GRID_CELL: f32 = 4.0;
@@ -131,6 +132,8 @@ pub struct Copter {
     pub sonar_counts: [SonarCounts; 4],
     /// Readings since the log last took them.
     pub recent_readings: Vec<ReadingRecord>,
+    /// Where each sonar's last reading came from (front, right, back, left).
+    pub last_source: [crate::channel::Source; 4],
     /// The clock's rate against world time: 1 + its error.
     pub clock_scale: f64,
     /// How long before the run's start the copter booted: its sonar schedule's phase, us.
@@ -176,6 +179,8 @@ pub struct Simulation {
     emissions: Vec<Emission>,
     emission_grid: Grid,
     timings: StepTimings,
+    link: Option<Link>,
+    record_readings: bool,
 }
 
 /// Where the time of the steps so far went (wall clock).
@@ -374,6 +379,7 @@ impl Simulation {
                 prev_linvel: Vector::ZERO,
                 sonar_counts: [SonarCounts::default(); 4],
                 recent_readings: Vec::new(),
+                last_source: [crate::channel::Source::None; 4],
                 clock_scale: 1.0 + ppm * 1.0e-6,
                 boot_us: phase_us,
                 pilot_seed: s.seed,
@@ -389,7 +395,13 @@ impl Simulation {
         // copters (rapier indexes colliders only when it updates collision detection).
         world.detect_collisions(&(), &());
         let planes = resolved.arena.planes();
+        let link = s
+            .telemetry
+            .enabled
+            .then(|| Link::new(&s.telemetry, copters.len()));
         Ok(Simulation {
+            link,
+            record_readings: false,
             planes,
             emissions: Vec::new(),
             emission_grid: Grid::default(),
@@ -478,6 +490,7 @@ impl Simulation {
             copter_grid: &copter_grid,
             emission_grid: &self.emission_grid,
             arena: &self.resolved.arena,
+            record_readings: self.record_readings,
         };
         if self.threads <= 1 || self.copters.len() < 2 * self.threads {
             for c in &mut self.copters {
@@ -540,7 +553,9 @@ impl Simulation {
         self.step += 1;
         // 4. Crashes.
         self.detect_crashes();
-        // 5. Tracking statistics at the tracking rate.
+        // 5. Telemetry: what is due on each copter's clock goes onto the link.
+        self.step_telemetry();
+        // 6. Tracking statistics at the tracking rate.
         let track_hz = self.resolved.scenario.log.tracking_hz;
         while (self.next_track as f64) / track_hz <= self.time_s() {
             self.next_track += 1;
@@ -592,6 +607,43 @@ impl Simulation {
                 if w > 0.0 { p.force(t, u_below, w) } else { 0.0 }
             })
             .collect()
+    }
+
+    /// Keep every sonar reading in `Copter::recent_readings` until someone takes them (the
+    /// log does); off by default, so a run without a log does not grow.
+    pub fn set_record_readings(&mut self, on: bool) {
+        self.record_readings = on;
+    }
+
+    /// The telemetry link (None with `[telemetry] enabled = false`).
+    pub fn link(&self) -> Option<&Link> {
+        self.link.as_ref()
+    }
+
+    /// The telemetry link, to take its received messages.
+    pub fn link_mut(&mut self) -> Option<&mut Link> {
+        self.link.as_mut()
+    }
+
+    fn step_telemetry(&mut self) {
+        let now_us = self.time_us(self.step);
+        let Some(link) = self.link.as_mut() else {
+            return;
+        };
+        for (i, c) in self.copters.iter().enumerate() {
+            let local_s = c.sonar_clock_us(now_us) as f64 * 1e-6;
+            let due = link.due(i, local_s, |t| {
+                c.world_time_us((t * 1e6).round() as u64) * 1e-6
+            });
+            for (message, t_s) in due {
+                if t_s < 0.0 {
+                    continue; // before the run started
+                }
+                let content = (message == Message::FinkenSensorModel).then(|| sensor_model(c));
+                link.send(i, message, t_s, content, true);
+            }
+        }
+        link.advance(now_us as f64 * 1e-6);
     }
 
     /// Where the time of the steps so far went.
@@ -768,6 +820,32 @@ impl Simulation {
             }
         }
         h.0
+    }
+}
+
+/// What copter `c` puts into FINKEN_SENSOR_MODEL now.
+fn sensor_model(c: &Copter) -> SensorModel {
+    let raw = c.onboard.raw_readings();
+    let f = c.onboard.filtered_readings();
+    let cm = |m: f32| (m * 100.0).round().clamp(0.0, 65_535.0) as u16;
+    let diff = |a: f32, b: f32| ((a - b) * 100.0).round().clamp(-32_768.0, 32_767.0) as i16;
+    let [att, rates, accel] = c.imu_output;
+    SensorModel {
+        sonars_cm: [
+            cm(raw[Sonar::Front]),
+            cm(raw[Sonar::Right]),
+            cm(raw[Sonar::Left]),
+            cm(raw[Sonar::Back]),
+        ],
+        diff_cm: [
+            diff(f[Sonar::Front], f[Sonar::Back]),
+            diff(f[Sonar::Left], f[Sonar::Right]),
+        ],
+        position: [0.0, 0.0, c.onboard.height_estimate()],
+        attitude: [att[1], att[0], att[2]],
+        velocity: [0.0; 3],
+        rates,
+        accel,
     }
 }
 

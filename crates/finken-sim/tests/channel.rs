@@ -77,6 +77,7 @@ const FIRMWARE: &str = r#"{ kind = "firmware20hz" }"#;
 /// Runs a scenario text for `seconds`; returns copter 0's front-sonar readings.
 fn front_readings(text: &str, seconds: f64) -> Vec<ReadingRecord> {
     let mut sim = Simulation::new(scenario(text)).unwrap();
+    sim.set_record_readings(true);
     let steps = (seconds * 400.0) as u64;
     for _ in 0..steps {
         sim.step();
@@ -294,6 +295,7 @@ fn readings_are_identical_at_any_thread_count_and_with_far_copters() {
     }
     let run = |text: &str, threads: usize| {
         let mut sim = Simulation::new(scenario(text)).unwrap();
+        sim.set_record_readings(true);
         sim.set_threads(threads);
         for _ in 0..4000 {
             sim.step();
@@ -324,6 +326,7 @@ boot_phase_ms = 0.0
     let second = "[[copters]]\nid = \"other\"\nposition = [1.0, 0.8, 0.6]\nmode = \"parked\"\nboot_phase_ms = 0.0\n";
     let run = |text: &str| {
         let mut sim = Simulation::new(scenario(text)).unwrap();
+        sim.set_record_readings(true);
         for _ in 0..12_000 {
             sim.step();
         }
