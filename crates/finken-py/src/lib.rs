@@ -11,6 +11,8 @@ use pyo3::types::PyDict;
 
 use finken_sim::{Error, builtin};
 
+mod core;
+
 create_exception!(
     _finken,
     FinkenError,
@@ -85,6 +87,7 @@ fn simulate(
     duration: Option<f64>,
     threads: usize,
     record_readings: bool,
+    progress: Option<&(dyn Fn(f64, f64) -> bool + Sync)>,
 ) -> Result<Recording, Error> {
     let opts = finken_sim::run::RunOptions {
         seed,
@@ -110,8 +113,23 @@ fn simulate(
     };
     let start = std::time::Instant::now();
     let mut next = 0u64;
+    let total_s = total as f64 / sim.resolved.scenario.physics_hz;
+    let mut last_report = start;
+    if let Some(p) = progress
+        && !p(0.0, total_s)
+    {
+        return Err(Error::Interrupted);
+    }
     while sim.steps() < total {
         sim.step();
+        if let Some(p) = progress
+            && (last_report.elapsed().as_secs_f64() >= 0.2 || sim.steps() == total)
+        {
+            last_report = std::time::Instant::now();
+            if !p(sim.time_s(), total_s) {
+                return Err(Error::Interrupted);
+            }
+        }
         while next as f64 / track_hz <= sim.time_s() {
             next += 1;
             rec.time.push(sim.time_s());
@@ -137,10 +155,29 @@ fn simulate(
     Ok(rec)
 }
 
-/// Runs a built-in scenario (by name) or a scenario file (by path); the GIL is released
-/// while it runs. Returns a dict of numpy arrays and the summary (see finken.run).
+/// Loads a scenario: TOML text (with `origin` naming it in errors and anchoring relative
+/// arena paths) if given, else a built-in name or a file path.
+fn load_any(
+    scenario: &str,
+    toml_text: Option<&str>,
+    origin: Option<&str>,
+) -> Result<finken_sim::Resolved, Error> {
+    match toml_text {
+        Some(t) => Ok(builtin::load_text(
+            t,
+            std::path::Path::new(origin.unwrap_or("<python scenario>")),
+        )?),
+        None => builtin::load(scenario),
+    }
+}
+
+/// Runs a built-in scenario (by name), a scenario file (by path) or TOML text; the GIL is
+/// released while it runs, and taken back only to call `progress(sim_s, total_s)` (about
+/// five times a second; a False return or an exception stops the run). Returns a dict of
+/// numpy arrays and the summary (see finken.run).
 #[pyfunction]
-#[pyo3(signature = (scenario, seed=None, duration=None, threads=1, readings=true))]
+#[pyo3(signature = (scenario, seed=None, duration=None, threads=1, readings=true, toml=None, origin=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
     scenario: &str,
@@ -148,6 +185,9 @@ fn run<'py>(
     duration: Option<f64>,
     threads: usize,
     readings: bool,
+    toml: Option<String>,
+    origin: Option<String>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if let Some(d) = duration
         && !(d.is_finite() && d > 0.0)
@@ -160,9 +200,33 @@ fn run<'py>(
         return Err(PyValueError::new_err("threads must be at least 1"));
     }
     let name = scenario.to_string();
-    let result = py.detach(move || {
-        builtin::load(&name).and_then(|r| simulate(r, seed, duration, threads, readings))
+    let raised: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);
+    let hook = |t: f64, total: f64| -> bool {
+        let Some(cb) = progress.as_ref() else {
+            return true;
+        };
+        Python::attach(|py| match cb.call1(py, (t, total)) {
+            Ok(v) => !v.bind(py).is(pyo3::types::PyBool::new(py, false)),
+            Err(e) => {
+                if let Ok(mut r) = raised.lock() {
+                    *r = Some(e);
+                }
+                false
+            }
+        })
+    };
+    let hook_ref: Option<&(dyn Fn(f64, f64) -> bool + Sync)> = if progress.is_some() {
+        Some(&hook)
+    } else {
+        None
+    };
+    let result = py.detach(|| {
+        load_any(&name, toml.as_deref(), origin.as_deref())
+            .and_then(|r| simulate(r, seed, duration, threads, readings, hook_ref))
     });
+    if let Some(e) = raised.lock().ok().and_then(|mut r| r.take()) {
+        return Err(e);
+    }
     let rec = result.map_err(|e| to_py(py, e))?;
     let t = rec.time.len();
     let shape_err = |e: numpy::ndarray::ShapeError| SimulationError::new_err(e.to_string());
@@ -216,11 +280,29 @@ struct Simulation {
 impl Simulation {
     #[new]
     #[pyo3(signature = (scenario, seed=None, threads=1))]
-    fn new(py: Python<'_>, scenario: &str, seed: Option<u64>, threads: usize) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        scenario: &Bound<'_, PyAny>,
+        seed: Option<u64>,
+        threads: usize,
+    ) -> PyResult<Self> {
         if threads == 0 {
             return Err(PyValueError::new_err("threads must be at least 1"));
         }
-        let mut r = builtin::load(scenario).map_err(|e| to_py(py, e))?;
+        // a name or path, or a finken.Scenario (anything with to_toml() and origin)
+        let loaded = if let Ok(name) = scenario.extract::<String>() {
+            builtin::load(&name)
+        } else if scenario.hasattr("to_toml")? {
+            let text: String = scenario.call_method0("to_toml")?.extract()?;
+            let origin: String = scenario.getattr("origin")?.extract()?;
+            load_any("", Some(&text), Some(&origin))
+        } else {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "scenario must be a name, a path or a finken.Scenario, not {}",
+                scenario.get_type().name()?
+            )));
+        };
+        let mut r = loaded.map_err(|e| to_py(py, e))?;
         if let Some(s) = seed {
             r.scenario.seed = s;
         }
@@ -330,6 +412,149 @@ fn check(py: Python<'_>, path: &str) -> PyResult<String> {
     builtin::check(std::path::Path::new(path)).map_err(|e| to_py(py, e))
 }
 
+/// Validates scenario TOML text; raises ScenarioError naming the field.
+#[pyfunction]
+#[pyo3(signature = (text, origin=None))]
+fn check_text(py: Python<'_>, text: &str, origin: Option<&str>) -> PyResult<()> {
+    load_any("", Some(text), origin)
+        .map(|_| ())
+        .map_err(|e| to_py(py, e))
+}
+
+/// The text of a scenario: a built-in's TOML or a file's contents, and its origin.
+#[pyfunction]
+fn scenario_source(py: Python<'_>, name_or_path: &str) -> PyResult<(String, String)> {
+    if let Some((n, t)) = builtin::SCENARIOS.iter().find(|(n, _)| *n == name_or_path) {
+        return Ok((t.to_string(), format!("<built-in {n}>")));
+    }
+    let path = std::path::Path::new(name_or_path);
+    if !path.exists() {
+        return Err(to_py(
+            py,
+            Error::UnknownScenario {
+                name: name_or_path.into(),
+                known: builtin::scenario_names().join(", "),
+            },
+        ));
+    }
+    let text = finken_sim::scenario::read(path).map_err(|e| to_py(py, e))?;
+    Ok((text, name_or_path.to_string()))
+}
+
+/// TOML text to a JSON object (for the Python Scenario's dict).
+#[pyfunction]
+#[pyo3(signature = (text, origin=None))]
+fn toml_to_json(py: Python<'_>, text: &str, origin: Option<&str>) -> PyResult<String> {
+    let src = finken_sim::scenario::Source {
+        text,
+        origin: std::path::PathBuf::from(origin.unwrap_or("<python scenario>")),
+    };
+    let v: toml::Value =
+        toml::from_str(text).map_err(|e| to_py(py, Error::Input(src.toml_error(&e))))?;
+    serde_json::to_string(&v).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// A JSON object to TOML text.
+#[pyfunction]
+fn json_to_toml(json: &str) -> PyResult<String> {
+    let v: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    toml::to_string(&v).map_err(|e| {
+        PyValueError::new_err(format!(
+            "the scenario cannot be written as TOML: {e} (None values and mixed lists have no TOML form)"
+        ))
+    })
+}
+
+/// A numpy column from an iterator.
+fn col<'py, T: numpy::Element>(
+    py: Python<'py>,
+    it: impl Iterator<Item = T>,
+) -> Bound<'py, numpy::PyArray1<T>> {
+    Array1::from_iter(it).into_pyarray(py)
+}
+
+/// Reads a finken MCAP log into arrays (see finken.read_log).
+#[pyfunction]
+fn read_log<'py>(py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyDict>> {
+    let p = path.to_string();
+    let log = py
+        .detach(move || finken_sim::logread::read(std::path::Path::new(&p)))
+        .map_err(|e| to_py(py, e))?;
+    let (t, n) = (log.time.len(), log.copter_ids.len());
+    let shape_err = |e: numpy::ndarray::ShapeError| SimulationError::new_err(e.to_string());
+    let arr3 = |v: Vec<f64>, w: usize| {
+        Array3::from_shape_vec((t, n, w), v)
+            .map(|a| a.into_pyarray(py))
+            .map_err(shape_err)
+    };
+    let d = PyDict::new(py);
+    d.set_item("scenario", &log.scenario)?;
+    d.set_item("seed", log.seed)?;
+    d.set_item("scenario_toml", &log.scenario_toml)?;
+    d.set_item("summary_json", &log.summary_json)?;
+    d.set_item("copter_ids", &log.copter_ids)?;
+    d.set_item("complete", log.complete)?;
+    d.set_item("error", &log.error)?;
+    d.set_item("time", Array1::from_vec(log.time).into_pyarray(py))?;
+    d.set_item("positions", arr3(log.positions, 3)?)?;
+    d.set_item("orientations", arr3(log.orientations, 4)?)?;
+    d.set_item("velocities", arr3(log.velocities, 3)?)?;
+    d.set_item("attitudes", arr3(log.attitudes, 3)?)?;
+    d.set_item("sonar_raw", arr3(log.sonar_raw, 4)?)?;
+    d.set_item(
+        "height",
+        numpy::ndarray::Array2::from_shape_vec((t, n), log.height)
+            .map_err(shape_err)?
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "crashed",
+        numpy::ndarray::Array2::from_shape_vec((t, n), log.crashed)
+            .map_err(shape_err)?
+            .into_pyarray(py),
+    )?;
+    let r = PyDict::new(py);
+    let rd = &log.readings;
+    r.set_item("copter", col(py, rd.iter().map(|x| x.copter as i64)))?;
+    r.set_item("time", col(py, rd.iter().map(|x| x.t)))?;
+    r.set_item("sonar", col(py, rd.iter().map(|x| x.sonar as i64)))?;
+    r.set_item("metres", col(py, rd.iter().map(|x| x.metres)))?;
+    r.set_item(
+        "source",
+        rd.iter().map(|x| x.source.as_str()).collect::<Vec<_>>(),
+    )?;
+    d.set_item("readings", r)?;
+    let ev = PyDict::new(py);
+    let e = &log.events;
+    ev.set_item("copter", col(py, e.iter().map(|x| x.copter as i64)))?;
+    ev.set_item("time", col(py, e.iter().map(|x| x.t)))?;
+    ev.set_item(
+        "kind",
+        e.iter().map(|x| x.kind.as_str()).collect::<Vec<_>>(),
+    )?;
+    ev.set_item(
+        "cause",
+        e.iter().map(|x| x.cause.as_str()).collect::<Vec<_>>(),
+    )?;
+    d.set_item("events", ev)?;
+    let tl = PyDict::new(py);
+    let m = &log.telemetry;
+    tl.set_item("copter", col(py, m.iter().map(|x| x.copter as i64)))?;
+    tl.set_item("sent", col(py, m.iter().map(|x| x.sent)))?;
+    tl.set_item("received", col(py, m.iter().map(|x| x.received)))?;
+    tl.set_item("height", col(py, m.iter().map(|x| x.height)))?;
+    let flat = |k: usize, f: &dyn Fn(&finken_sim::logread::TelemetryRow) -> Vec<f64>| {
+        numpy::ndarray::Array2::from_shape_vec((m.len(), k), m.iter().flat_map(f).collect())
+            .map(|a| a.into_pyarray(py))
+            .map_err(shape_err)
+    };
+    tl.set_item("sonars_cm", flat(4, &|x| x.sonars_cm.to_vec())?)?;
+    tl.set_item("attitude", flat(3, &|x| x.attitude.to_vec())?)?;
+    d.set_item("telemetry", tl)?;
+    Ok(d)
+}
+
 /// The private extension module behind the `finken` package.
 #[pymodule]
 fn _finken(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -337,6 +562,12 @@ fn _finken(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(check_text, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_source, m)?)?;
+    m.add_function(wrap_pyfunction!(toml_to_json, m)?)?;
+    m.add_function(wrap_pyfunction!(json_to_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(read_log, m)?)?;
+    core::register(m)?;
     m.add_class::<Simulation>()?;
     m.add("FinkenError", m.py().get_type::<FinkenError>())?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;

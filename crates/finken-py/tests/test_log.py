@@ -125,3 +125,59 @@ def test_sigint_and_sigterm_finish_the_log(tmp_path):
             assert stats.message_count > 1000
             poses = sum(1 for _ in reader.iter_messages(topics=["/truth/pose"]))
         assert poses >= 2 * int(summary["sim_seconds"] * 50)
+
+
+def test_read_log_gives_the_runs_arrays(tmp_path):
+    import numpy as np
+
+    import finken
+
+    log = tmp_path / "run.mcap"
+    out = subprocess.run([finken_bin(), "run", "real-2", "--seed", "7", "--duration", "4", "--out", str(log), "--json"],
+                         check=True, capture_output=True, text=True)
+    summary = json.loads(out.stdout)
+    back = finken.read_log(log)
+    assert back.complete and back.summary == summary and back.state_hash == summary["state_hash"]
+    assert back.copter_ids == ["a", "b"]
+    assert back.positions.shape == (201, 2, 3) and back.orientations.shape == (201, 2, 4)
+    assert back.height.shape == (201, 2) and back.crashed_at.dtype == bool
+    # the same run in Python: the same samples (the log stores f32 as shortest decimals)
+    fresh = finken.run("real-2", seed=7, duration=4.0)
+    assert np.allclose(back.time, fresh.time)
+    assert np.allclose(back.positions, fresh.positions, rtol=0, atol=1e-6)
+    assert len(back.readings.time) == len(fresh.readings.time)
+    assert list(back.readings.source) == list(fresh.readings.source)
+    tel = back.telemetry
+    assert len(tel["sent"]) == sum(c["telemetry"]["delivered"] for c in summary["copters"])
+    assert (tel["received"] > tel["sent"]).all() and tel["sonars_cm"].shape[1] == 4
+    # the figures come from a log as from a run
+    from finken import plots
+
+    files = plots.report(back, tmp_path / "fig")
+    assert all(f.stat().st_size > 10_000 for f in files)
+
+
+def test_read_log_of_a_killed_run_and_of_a_bad_file(tmp_path):
+    import pytest
+
+    import finken
+
+    log = tmp_path / "killed.mcap"
+    p = subprocess.Popen([finken_bin(), "run", "real-2", "--duration", "100000", "--out", str(log)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 30
+        while time.time() < deadline and (not log.exists() or log.stat().st_size < 1_000_000):
+            time.sleep(0.1)
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    back = finken.read_log(log)
+    assert not back.complete and len(back.time) > 100
+    assert back.summary["completed"] is False and [c["id"] for c in back.summary["copters"]] == ["a", "b"]
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not a log")
+    with pytest.raises(finken.SimulationError, match="bad.mcap"):
+        finken.read_log(bad)
+    with pytest.raises(finken.SimulationError, match="missing.mcap"):
+        finken.read_log(tmp_path / "missing.mcap")

@@ -15,6 +15,7 @@ pub mod grid;
 pub mod imu;
 pub mod ir;
 pub mod log;
+pub mod logread;
 pub mod onboard;
 pub mod run;
 pub mod scenario;

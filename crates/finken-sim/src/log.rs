@@ -40,7 +40,7 @@ pub struct Log {
 const POSE_SCHEMA: &str = r#"{"type":"object","title":"finken.Pose","properties":{"copter":{"type":"string"},"t":{"type":"number"},"position":{"type":"array","items":{"type":"number"}},"orientation":{"type":"array","items":{"type":"number"},"description":"quaternion x, y, z, w, world from body (FLU)"},"velocity":{"type":"array","items":{"type":"number"}},"crashed":{"type":"boolean"}}}"#;
 const STATE_SCHEMA: &str = r#"{"type":"object","title":"finken.OnboardState","properties":{"copter":{"type":"string"},"t":{"type":"number"},"sonar_raw":{"type":"array","items":{"type":"number"},"description":"front, right, back, left, m"},"sonar_filtered":{"type":"array","items":{"type":"number"}},"height_estimate":{"type":"number"},"setpoint_roll":{"type":"number"},"setpoint_pitch":{"type":"number"},"collective":{"type":"number"},"motors":{"type":"array","items":{"type":"number"}}}}"#;
 const SONAR_SCHEMA: &str = r#"{"type":"object","title":"finken.SonarReading","properties":{"copter":{"type":"string"},"t":{"type":"number","description":"world time of the ping, s"},"sonar":{"type":"string"},"metres":{"type":"number"},"source":{"type":"string","description":"own, foreign_direct, foreign_reflection or none"},"emitter":{"type":["string","null"]}}}"#;
-const TELEMETRY_SCHEMA: &str = r#"{"type":"object","title":"finken.FinkenSensorModel","description":"FINKEN_SENSOR_MODEL as the ground station received it over the 38400-baud link","properties":{"copter":{"type":"string"},"sent_t":{"type":"number","description":"world time the copter queued it, s"},"received_t":{"type":"number","description":"world time its last byte reached the ground station, s"},"sonars_cm":{"type":"array","items":{"type":"integer"},"description":"front, right, left, back (the message's order)"},"diff_cm":{"type":"array","items":{"type":"integer"},"description":"front - back, left - right (filtered)"},"position":{"type":"array","items":{"type":"number"}},"attitude":{"type":"array","items":{"type":"number"},"description":"pitch, roll, yaw, rad"},"velocity":{"type":"array","items":{"type":"number"}},"rates":{"type":"array","items":{"type":"number"}},"accel":{"type":"array","items":{"type":"number"}}}}"#;
+const TELEMETRY_SCHEMA: &str = r#"{"type":"object","title":"finken.FinkenSensorModel","description":"FINKEN_SENSOR_MODEL as the ground station received it over the 38400-baud link","properties":{"copter":{"type":"string"},"sent_t":{"type":"number","description":"world time the copter queued it, s"},"received_t":{"type":"number","description":"world time its last byte reached the ground station, s"},"sonars_cm":{"type":"array","items":{"type":"integer"},"description":"front, right, left, back (the message's order)"},"diff_cm":{"type":"array","items":{"type":"integer"},"description":"back - front, right - left (filtered, capped at 120 cm)"},"position":{"type":"array","items":{"type":"number"}},"attitude":{"type":"array","items":{"type":"number"},"description":"pitch, roll, yaw, rad"},"velocity":{"type":"array","items":{"type":"number"}},"rates":{"type":"array","items":{"type":"number"}},"accel":{"type":"array","items":{"type":"number"}}}}"#;
 const EVENT_SCHEMA: &str = r#"{"type":"object","title":"finken.Event","properties":{"copter":{"type":"string"},"t":{"type":"number"},"kind":{"type":"string"},"cause":{"type":"string"},"speed":{"type":"number"}}}"#;
 
 fn log_err(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -319,8 +319,20 @@ impl Log {
         Ok(())
     }
 
-    /// Finishes the log (summary, index); call it, since dropping swallows errors.
-    pub fn finish(mut self) -> crate::Result<()> {
+    /// Finishes the log (the run's summary as metadata `summary`, then MCAP's summary and
+    /// index); call it, since dropping swallows errors.
+    pub fn finish(mut self, summary: Option<&crate::run::Summary>) -> crate::Result<()> {
+        if let Some(s) = summary {
+            let json = serde_json::to_string(s).map_err(|e| log_err(&self.path, e))?;
+            let mut meta = BTreeMap::new();
+            meta.insert("json".to_string(), json);
+            self.writer
+                .write_metadata(&mcap::records::Metadata {
+                    name: "summary".into(),
+                    metadata: meta,
+                })
+                .map_err(|e| log_err(&self.path, e))?;
+        }
         self.writer.finish().map_err(|e| log_err(&self.path, e))?;
         Ok(())
     }

@@ -256,11 +256,12 @@ pub fn run(
     }
     let wall = start.elapsed();
     progress.update(&sim, total, start, true);
+    let summary = summarize(&sim, wall);
     if let Some(l) = log {
         // finish the log even if writing failed midway, so what it has is readable
-        let finished = l.finish();
+        let finished = l.finish(Some(&summary));
         result = result.and(finished);
     }
     result?;
-    Ok(summarize(&sim, wall))
+    Ok(summary)
 }

@@ -154,8 +154,8 @@ impl TelemetryParams {
 pub struct SensorModel {
     /// Sonars front, right, left, back (the message's order), cm.
     pub sonars_cm: [u16; 4],
-    /// Front minus back and left minus right of the filtered sonars, cm (the Wall-Avoid
-    /// inputs).
+    /// Wall-Avoid's inputs, cm: back minus front and right minus left of the filtered
+    /// sonars, each capped at 1.2 m (the firmware's distance_diff_x, distance_diff_y).
     pub diff_cm: [i16; 2],
     /// Position x, y, z, m: x and y are 0 (no positioning on board), z is the IR height.
     pub position: [f32; 3],

@@ -826,9 +826,10 @@ impl Simulation {
 /// What copter `c` puts into FINKEN_SENSOR_MODEL now.
 fn sensor_model(c: &Copter) -> SensorModel {
     let raw = c.onboard.raw_readings();
-    let f = c.onboard.filtered_readings();
     let cm = |m: f32| (m * 100.0).round().clamp(0.0, 65_535.0) as u16;
-    let diff = |a: f32, b: f32| ((a - b) * 100.0).round().clamp(-32_768.0, 32_767.0) as i16;
+    // Wall-Avoid's inputs: back - front and right - left of the filtered values, capped
+    let [dx, dy] = finken_core::sonar_filter::capped_differences(&c.onboard.filtered_readings());
+    let diff = |d: f32| (d * 100.0).round().clamp(-32_768.0, 32_767.0) as i16;
     let [att, rates, accel] = c.imu_output;
     SensorModel {
         sonars_cm: [
@@ -837,10 +838,7 @@ fn sensor_model(c: &Copter) -> SensorModel {
             cm(raw[Sonar::Left]),
             cm(raw[Sonar::Back]),
         ],
-        diff_cm: [
-            diff(f[Sonar::Front], f[Sonar::Back]),
-            diff(f[Sonar::Left], f[Sonar::Right]),
-        ],
+        diff_cm: [diff(dx), diff(dy)],
         position: [0.0, 0.0, c.onboard.height_estimate()],
         attitude: [att[1], att[0], att[2]],
         velocity: [0.0; 3],

@@ -176,10 +176,15 @@ fn bad_telemetry_settings_name_their_field() {
     let (line, field, msg) = error_of("duration_s = 10.0\n", tele);
     assert_eq!((line, field.as_str()), (5, "telemetry.tx_buffer_bytes"));
     assert!(msg.contains("largest message"), "{msg}");
-    let tele = "duration_s = 10.0\n[telemetry]\nmessages = [{ message = \"ATTITUDE\", period_s = 0.0 }]\n";
+    let tele =
+        "duration_s = 10.0\n[telemetry]\nmessages = [{ message = \"ATTITUDE\", period_s = 0.0 }]\n";
     let (line, field, _) = error_of("duration_s = 10.0\n", tele);
-    assert_eq!((line, field.as_str()), (5, "telemetry.messages[0].period_s"));
-    let tele = "duration_s = 10.0\n[telemetry]\nmessages = [{ message = \"GPS\", period_s = 1.0 }]\n";
+    assert_eq!(
+        (line, field.as_str()),
+        (5, "telemetry.messages[0].period_s")
+    );
+    let tele =
+        "duration_s = 10.0\n[telemetry]\nmessages = [{ message = \"GPS\", period_s = 1.0 }]\n";
     let (line, _, msg) = error_of("duration_s = 10.0\n", tele);
     assert_eq!(line, 5);
     assert!(msg.contains("FINKEN_SENSOR_MODEL"), "{msg}");

@@ -2,7 +2,8 @@
 distances and attitude over time (Fig. 4, 6), opposite-sonar sums during a rotation
 (Fig. 7). Axes in metres and seconds.
 
-`python -m finken.plots SCENARIO [--seed N] [--duration S] [--out DIR]` writes them as PNG.
+`python -m finken.plots SCENARIO|RUN.mcap [--seed N] [--duration S] [--out DIR]` writes them
+as PNG: from a fresh run of a scenario, or from the log of a run (`finken run --out`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from finken import RunResult, run
+from finken import RunResult, read_log, run
 
 SONARS = ("front", "right", "back", "left")
 
@@ -131,7 +132,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--out", default="out/figures")
     a = p.parse_args(argv)
-    for f in report(run(a.scenario, seed=a.seed, duration=a.duration), a.out):
+    if a.scenario.endswith(".mcap"):
+        if a.seed is not None or a.duration is not None:
+            p.error("--seed and --duration apply to a scenario, not to a log")
+        result = read_log(a.scenario)
+    else:
+        result = run(a.scenario, seed=a.seed, duration=a.duration)
+    for f in report(result, a.out):
         print(f)
 
 
