@@ -207,6 +207,7 @@ pub fn hall_scenario(n: usize, duration_s: f64, seed: u64) -> Resolved {
             enabled: false,
             ..Default::default()
         },
+        faults: Vec::new(),
         copters,
     };
     Resolved { scenario, arena }

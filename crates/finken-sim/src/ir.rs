@@ -70,9 +70,15 @@ impl IrSensor {
         }
     }
 
+    /// Whether a read at `now_us` takes a new sample (else it returns the held output and
+    /// ignores the range).
+    pub fn due(&self, now_us: u64) -> bool {
+        now_us >= self.next_refresh_us || self.held.is_nan()
+    }
+
     /// The ADC counts at world time `now_us` for the current true slant range.
     pub fn read(&mut self, now_us: u64, range: Option<f32>) -> f32 {
-        if now_us >= self.next_refresh_us || self.held.is_nan() {
+        if self.due(now_us) {
             while self.next_refresh_us <= now_us {
                 self.next_refresh_us += REFRESH_US;
             }

@@ -11,6 +11,7 @@ pub mod channel;
 pub mod copter;
 pub mod downwash;
 pub mod error;
+pub mod fault;
 pub mod grid;
 pub mod imu;
 pub mod ir;

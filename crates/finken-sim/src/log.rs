@@ -308,12 +308,31 @@ impl Log {
         }
         let events = sim.events();
         for e in &events[self.events_written..] {
-            let EventKind::Crashed(c) = e.kind;
-            let msg = serde_json::json!({
-                "copter": sim.copters[e.copter as usize].spec.id, "t": c.time_s,
-                "kind": "crashed", "cause": c.cause.describe(), "speed": c.speed,
-            });
-            self.write(self.events, c.time_s, &msg)?;
+            let id = &sim.copters[e.copter as usize].spec.id;
+            let (t, msg) = match e.kind {
+                EventKind::Crashed(c) => (
+                    c.time_s,
+                    serde_json::json!({
+                        "copter": id, "t": c.time_s,
+                        "kind": "crashed", "cause": c.cause.describe(), "speed": c.speed,
+                    }),
+                ),
+                EventKind::Fault {
+                    index,
+                    started,
+                    time_s,
+                    ..
+                } => (
+                    time_s,
+                    serde_json::json!({
+                        "copter": id, "t": time_s,
+                        "kind": if started { "fault_start" } else { "fault_end" },
+                        "cause": sim.faults()[index as usize].describe(),
+                        "fault": index,
+                    }),
+                ),
+            };
+            self.write(self.events, t, &msg)?;
         }
         self.events_written = events.len();
         Ok(())

@@ -110,6 +110,7 @@ pub struct Onboard {
     heading: f32,
     pilot_override: Option<[f32; 3]>,
     pilot_external: bool,
+    battery_v: f32,
 }
 
 impl Onboard {
@@ -200,6 +201,7 @@ impl Onboard {
             heading: yaw_frd,
             pilot_override: None,
             pilot_external: false,
+            battery_v: BATTERY_V,
         })
     }
 
@@ -301,6 +303,11 @@ impl Onboard {
         self.set_pilot(sticks);
     }
 
+    /// Sets the battery voltage the firmware measures (its thrust compensation uses it).
+    pub fn set_battery_v(&mut self, volts: f32) {
+        self.battery_v = if volts.is_finite() { volts } else { BATTERY_V };
+    }
+
     /// Whether an external pilot has the sticks.
     pub fn has_external_pilot(&self) -> bool {
         self.pilot_external
@@ -348,7 +355,7 @@ impl Onboard {
         while self.next_height_k * 1_000_000 / 30 <= now_us {
             self.next_height_k += 1;
             let z = self.ir.push(input.ir_counts);
-            let cmd = self.plan.step(PERIOD_30HZ, z, BATTERY_V);
+            let cmd = self.plan.step(PERIOD_30HZ, z, self.battery_v);
             let (on, thrust) = match cmd {
                 ThrustCommand::Off => (false, 0.0),
                 ThrustCommand::Throttle(t) => (true, t * self.throttle_scale),
@@ -356,7 +363,7 @@ impl Onboard {
             };
             self.motors_on = on;
             self.collective = if on {
-                battery::compensate(thrust, BATTERY_V)
+                battery::compensate(thrust, self.battery_v)
             } else {
                 0.0
             };

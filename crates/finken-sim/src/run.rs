@@ -57,6 +57,21 @@ pub struct CopterSummary {
     /// Its telemetry link: messages queued, dropped, delivered, delays (null with the
     /// link off).
     pub telemetry: Option<crate::telemetry::LinkCounts>,
+    /// The faults that hit it during the run, in scenario order.
+    pub faults: Vec<FaultSummary>,
+}
+
+/// One injected fault, in its copter's summary.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FaultSummary {
+    /// `sonar_dropout`, `motor_loss`, ...
+    pub kind: &'static str,
+    /// What exactly (`sonar_zero front`, `battery_sag 10.80 V`).
+    pub detail: String,
+    /// When it began, s.
+    pub start_s: f64,
+    /// When it ended, s (null: it lasted to the end).
+    pub end_s: Option<f64>,
 }
 
 /// One sonar's readings by source, in the summary.
@@ -152,6 +167,18 @@ pub fn summarize(sim: &Simulation, wall: Duration) -> Summary {
                         })
                         .collect(),
                     telemetry: sim.link().map(|l| l.counts[i]),
+                    faults: sim
+                        .faults()
+                        .iter()
+                        .zip(sim.fault_states())
+                        .filter(|(f, st)| f.copter as usize == i && (st.active || st.ended))
+                        .map(|(f, st)| FaultSummary {
+                            kind: f.kind.name(),
+                            detail: f.describe(),
+                            start_s: f.start_s,
+                            end_s: st.ended.then_some(f.end_s),
+                        })
+                        .collect(),
                 }
             })
             .collect(),

@@ -345,6 +345,9 @@ pub struct Scenario {
     /// The telemetry link to the ground station (on by default).
     #[serde(default)]
     pub telemetry: crate::telemetry::TelemetryParams,
+    /// Faults to inject (`[[faults]]`, see [`crate::fault`]).
+    #[serde(default)]
+    pub faults: Vec<crate::fault::FaultSpec>,
     /// The copters.
     pub copters: Vec<CopterSpec>,
 }
@@ -516,6 +519,12 @@ impl Scenario {
                 }
             }
             return err(&path, msg);
+        }
+        let ids: Vec<&str> = self.copters.iter().map(|c| c.id.as_str()).collect();
+        for (i, f) in self.faults.iter().enumerate() {
+            if let Err((field, msg)) = f.check(&ids) {
+                return Err(src.error_at(&[key("faults"), Seg::Index(i), key(field)], msg));
+            }
         }
         let dw = &self.downwash;
         if [

@@ -82,12 +82,14 @@ impl Copter {
     /// The sonar schedule's clock at world time `world_us`: it counts from the copter's boot,
     /// at the copter's own rate.
     pub fn sonar_clock_us(&self, world_us: u64) -> u64 {
-        (world_us as f64 / self.clock_scale).floor() as u64 + self.boot_us
+        let (ow, ol) = self.clock_origin;
+        ((world_us as f64 - ow) / self.clock_scale).floor() as u64 + ol
     }
 
     /// World time of a time on the sonar schedule's clock, us (negative before the start).
     pub fn world_time_us(&self, sonar_us: u64) -> f64 {
-        (sonar_us as f64 - self.boot_us as f64) * self.clock_scale
+        let (ow, ol) = self.clock_origin;
+        (sonar_us as f64 - ol as f64) * self.clock_scale + ow
     }
 }
 
@@ -328,6 +330,10 @@ impl SenseContext<'_> {
     fn record(&self, c: &mut Copter, ping: &Ping, t_us: f64, winner: &Arrival, wall_distance: f32) {
         let s = ping.sonar.index();
         let metres = self.reading(c, s, winner, wall_distance);
+        // a faulty sensor: no answer, a stuck value or zero instead of the reading
+        let Some(metres) = c.afflictions.sonar_reading(ping.sonar, metres) else {
+            return;
+        };
         c.sonar_counts[s].add(winner.source);
         c.last_source[s] = winner.source;
         if self.record_readings {
@@ -458,10 +464,17 @@ impl SenseContext<'_> {
         // The ray starts 1 cm inside the body so that a copter resting on the floor (contacts
         // let it sink a few millimetres) still sees the floor.
         let ir_origin = pose.translation + down * (BODY_BOTTOM - IR_INSET);
-        let ir_range = self
-            .cast(ir_origin, down, IR_MAX_RANGE, c.body)
-            .map(|r| (r - IR_INSET).max(0.0));
-        let ir_counts = c.ir.read(self.now_us, ir_range);
+        let ir_counts = if c.afflictions.ir_failed {
+            0.0 // a broken wire: the ADC reads nothing
+        } else if c.ir.due(self.now_us) {
+            // the ray only when the sensor refreshes; it holds its output in between
+            let ir_range = self
+                .cast(ir_origin, down, IR_MAX_RANGE, c.body)
+                .map(|r| (r - IR_INSET).max(0.0));
+            c.ir.read(self.now_us, ir_range)
+        } else {
+            c.ir.read(self.now_us, None)
+        };
         // IMU
         let q = pose.rotation;
         let rates_flu = q.inverse() * angvel;

@@ -13,6 +13,7 @@ use crate::arena::{Arena, Plane, Surface};
 use crate::channel::Emission;
 use crate::copter::{AirframeParams, GRAVITY, Motors};
 use crate::downwash::DownwashParams;
+use crate::fault::{Fault, FaultKind, SonarState};
 use crate::grid::Grid;
 use crate::imu::Imu;
 use crate::ir::IrSensor;
@@ -59,6 +60,17 @@ pub struct Event {
 pub enum EventKind {
     /// A crash.
     Crashed(Crash),
+    /// Fault number `index` of the scenario began (`started`) or ended.
+    Fault {
+        /// Index in the scenario's faults.
+        index: u32,
+        /// What.
+        kind: crate::fault::FaultKind,
+        /// Began (true) or ended.
+        started: bool,
+        /// When, s.
+        time_s: f64,
+    },
 }
 
 /// Running statistics of one copter, sampled at the tracking rate.
@@ -138,6 +150,11 @@ pub struct Copter {
     pub clock_scale: f64,
     /// How long before the run's start the copter booted: its sonar schedule's phase, us.
     pub boot_us: u64,
+    /// A point of the copter's clock: (world us, clock us); the clock runs at
+    /// `1 / clock_scale` from there. At the start (0, boot_us); a clock-drift fault moves it.
+    pub clock_origin: (f64, u64),
+    /// What its active faults do to it.
+    pub afflictions: crate::fault::Afflictions,
     /// The scenario's seed, for the watching pilot's targets.
     pub(crate) pilot_seed: u64,
     /// The IMU as telemetry reports it: attitude (roll, pitch, yaw; NED to FRD), body rates
@@ -181,6 +198,19 @@ pub struct Simulation {
     timings: StepTimings,
     link: Option<Link>,
     record_readings: bool,
+    faults: Vec<Fault>,
+    fault_state: Vec<FaultState>,
+}
+
+/// Where a fault stands in the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultState {
+    /// Active now.
+    pub active: bool,
+    /// Over.
+    pub ended: bool,
+    /// The value a stuck sonar repeats (set when it sticks).
+    pub stuck_m: f32,
 }
 
 /// Where the time of the steps so far went (wall clock).
@@ -382,6 +412,8 @@ impl Simulation {
                 last_source: [crate::channel::Source::None; 4],
                 clock_scale: 1.0 + ppm * 1.0e-6,
                 boot_us: phase_us,
+                clock_origin: (0.0, phase_us),
+                afflictions: crate::fault::Afflictions::default(),
                 pilot_seed: s.seed,
                 imu_output: [[0.0; 3]; 3],
                 ka: spec.sonar.variant.ka(),
@@ -399,8 +431,25 @@ impl Simulation {
             .telemetry
             .enabled
             .then(|| Link::new(&s.telemetry, copters.len()));
+        let ids: Vec<&str> = s.copters.iter().map(|c| c.id.as_str()).collect();
+        let faults: Vec<Fault> = s
+            .faults
+            .iter()
+            .enumerate()
+            .map(|(k, f)| Fault::resolve(f, k as u32, &ids, s.seed))
+            .collect();
+        let fault_state = vec![
+            FaultState {
+                active: false,
+                ended: false,
+                stuck_m: f32::NAN,
+            };
+            faults.len()
+        ];
         Ok(Simulation {
             link,
+            faults,
+            fault_state,
             record_readings: false,
             planes,
             emissions: Vec::new(),
@@ -470,6 +519,8 @@ impl Simulation {
     pub fn step(&mut self) {
         let now_us = self.time_us(self.step);
         let dt = self.dt;
+        // 0. Faults that begin or end now.
+        self.update_faults(now_us);
         // 1. Sensing and flight software (reads the world, writes each copter's own state).
         let t0 = std::time::Instant::now();
         let centres: Vec<[f32; 3]> = self
@@ -529,7 +580,10 @@ impl Simulation {
             }
             let a = &c.airframe;
             c.motors.step(c.commands, a.motor_tau, dt);
-            let f = c.motors.thrust;
+            let battery = c.afflictions.battery_thrust_factor();
+            let f: [f32; 4] = core::array::from_fn(|k| {
+                c.motors.thrust[k] * c.afflictions.motor_factor[k] * battery
+            });
             let mut torque_flu = Vector::ZERO;
             for (k, r) in a.rotor_positions().iter().enumerate() {
                 torque_flu.x += r[1] * f[k];
@@ -640,7 +694,7 @@ impl Simulation {
                     continue; // before the run started
                 }
                 let content = (message == Message::FinkenSensorModel).then(|| sensor_model(c));
-                link.send(i, message, t_s, content, true);
+                link.send(i, message, t_s, content, c.afflictions.link_up);
             }
         }
         link.advance(now_us as f64 * 1e-6);
@@ -649,6 +703,102 @@ impl Simulation {
     /// Where the time of the steps so far went.
     pub fn timings(&self) -> StepTimings {
         self.timings
+    }
+
+    /// The scenario's faults as resolved for this run (random copters and times drawn).
+    pub fn faults(&self) -> &[Fault] {
+        &self.faults
+    }
+
+    /// Where each fault stands.
+    pub fn fault_states(&self) -> &[FaultState] {
+        &self.fault_state
+    }
+
+    fn update_faults(&mut self, now_us: u64) {
+        let t = now_us as f64 * 1e-6;
+        let mut changed: Vec<u32> = Vec::new();
+        for (k, f) in self.faults.iter().enumerate() {
+            let st = &mut self.fault_state[k];
+            let c = &mut self.copters[f.copter as usize];
+            let (start, end) = (
+                !st.active && !st.ended && t >= f.start_s,
+                st.active && t >= f.end_s,
+            );
+            if !(start || end) {
+                continue;
+            }
+            if start {
+                st.active = true;
+                if let Some(s) = f.sonar {
+                    st.stuck_m = c.onboard.raw_readings()[s];
+                }
+            } else {
+                st.active = false;
+                st.ended = true;
+            }
+            if f.kind == FaultKind::ClockDrift {
+                // re-anchor the clock where it stands, then run at the new rate
+                let local = c.sonar_clock_us(now_us);
+                c.clock_origin = (now_us as f64, local);
+                let ppm = if start {
+                    f.ppm
+                } else {
+                    c.spec.clock_ppm.unwrap_or(0.0)
+                };
+                c.clock_scale = 1.0 + ppm * 1.0e-6;
+            }
+            self.events.push(Event {
+                step: self.step,
+                copter: f.copter,
+                kind: EventKind::Fault {
+                    index: f.index,
+                    kind: f.kind,
+                    started: start,
+                    time_s: t,
+                },
+            });
+            changed.push(f.copter);
+        }
+        // a ramping battery sag changes every step
+        for (k, f) in self.faults.iter().enumerate() {
+            if f.kind == FaultKind::BatterySag && f.ramp_s > 0.0 && self.fault_state[k].active {
+                changed.push(f.copter);
+            }
+        }
+        changed.sort_unstable();
+        changed.dedup();
+        for i in changed {
+            // what the copter suffers: every active fault of it, in scenario order
+            let mut a = crate::fault::Afflictions::default();
+            for (k, f) in self.faults.iter().enumerate() {
+                if f.copter != i || !self.fault_state[k].active {
+                    continue;
+                }
+                let sonar = |a: &mut crate::fault::Afflictions, st: SonarState| {
+                    if let Some(s) = f.sonar {
+                        a.sonar[s.index()] = st;
+                    }
+                };
+                match f.kind {
+                    FaultKind::SonarDropout => sonar(&mut a, SonarState::Dropout),
+                    FaultKind::SonarStuck => {
+                        sonar(&mut a, SonarState::Stuck(self.fault_state[k].stuck_m))
+                    }
+                    FaultKind::SonarZero => sonar(&mut a, SonarState::Zero),
+                    FaultKind::IrFailure => a.ir_failed = true,
+                    FaultKind::MotorLoss | FaultKind::ThrustLoss => {
+                        a.motor_factor[f.motor] *= f.factor
+                    }
+                    FaultKind::BatterySag => a.battery_v = a.battery_v.min(f.volts_at(t)),
+                    FaultKind::LinkLoss => a.link_up = false,
+                    FaultKind::ClockDrift => {}
+                }
+            }
+            let c = &mut self.copters[i as usize];
+            c.onboard.set_battery_v(a.battery_v);
+            c.afflictions = a;
+        }
     }
 
     /// Sets a copter's linear velocity (world frame, m/s): for fault injection and tests.
@@ -816,6 +966,11 @@ impl Simulation {
                 EventKind::Crashed(c) => {
                     h.u64(1);
                     h.u64(c.cause.to_user_data() as u64);
+                }
+                EventKind::Fault { index, started, .. } => {
+                    h.u64(2);
+                    h.u64(index as u64);
+                    h.u64(started as u64);
                 }
             }
         }

@@ -189,3 +189,31 @@ fn bad_telemetry_settings_name_their_field() {
     assert_eq!(line, 5);
     assert!(msg.contains("FINKEN_SENSOR_MODEL"), "{msg}");
 }
+
+#[test]
+fn bad_faults_name_their_field() {
+    let fault = |body: &str| format!("duration_s = 10.0\n[[faults]]\n{body}\n");
+    let (line, field, msg) = error_of(
+        "duration_s = 10.0\n",
+        &fault("kind = \"sonar_zero\"\ncopter = \"a\"\nat_s = 1.0"),
+    );
+    assert_eq!((line, field.as_str()), (4, "faults[0].sonar")); // the [[faults]] table: no `sonar` in it
+    assert!(msg.contains("needs `sonar`"), "{msg}");
+    let (line, field, msg) = error_of(
+        "duration_s = 10.0\n",
+        &fault("kind = \"ir_failure\"\ncopter = \"z\"\nat_s = 1.0"),
+    );
+    assert_eq!((line, field.as_str()), (6, "faults[0].copter"));
+    assert!(msg.contains("no copter `z`"), "{msg}");
+    let (line, _, msg) = error_of(
+        "duration_s = 10.0\n",
+        &fault("kind = \"meteor\"\ncopter = \"a\"\nat_s = 1.0"),
+    );
+    assert_eq!(line, 5);
+    assert!(msg.contains("sonar_dropout"), "{msg}");
+    let (_, field, _) = error_of(
+        "duration_s = 10.0\n",
+        &fault("kind = \"battery_sag\"\ncopter = \"a\"\nat_s = 1.0\nvolts = 3.0"),
+    );
+    assert_eq!(field, "faults[0].volts");
+}
