@@ -98,6 +98,19 @@ impl Stream {
         let u2 = ((b >> 8) & 0xff_ffff) as f32 * (1.0 / (1u32 << 24) as f32);
         libm::sqrtf(-2.0 * libm::logf(u1)) * libm::cosf(core::f32::consts::TAU * u2)
     }
+
+    /// Draw `k` as two independent standard normal numbers (both halves of the Box-Muller
+    /// transform of the uniforms [`Stream::normal_f32`] uses: its value, and the sine
+    /// partner), for half the cost per number.
+    #[inline]
+    pub fn normal_pair_f32(&self, k: u64) -> [f32; 2] {
+        let b = self.bits(k);
+        let u1 = ((b >> 40) as f32 + 1.0) * (1.0 / (1u32 << 24) as f32);
+        let u2 = ((b >> 8) & 0xff_ffff) as f32 * (1.0 / (1u32 << 24) as f32);
+        let r = libm::sqrtf(-2.0 * libm::logf(u1));
+        let (s, c) = libm::sincosf(core::f32::consts::TAU * u2);
+        [r * c, r * s]
+    }
 }
 
 #[cfg(test)]
@@ -118,6 +131,29 @@ mod tests {
             assert_ne!(x, d.bits(k));
             assert_ne!(x, e.bits(k));
         }
+    }
+
+    #[test]
+    fn normal_pairs_are_standard_and_uncorrelated() {
+        let s = Stream::new(7, 1, 0, Purpose::USER);
+        let n = 100_000u64;
+        let (mut m, mut v, mut cross) = ([0.0f64; 2], [0.0f64; 2], 0.0f64);
+        for k in 0..n {
+            let p = s.normal_pair_f32(k);
+            assert_eq!(p[0], s.normal_f32(k), "the first half is normal_f32");
+            for i in 0..2 {
+                m[i] += p[i] as f64;
+                v[i] += (p[i] as f64).powi(2);
+            }
+            cross += p[0] as f64 * p[1] as f64;
+        }
+        let nf = n as f64;
+        for i in 0..2 {
+            // standard errors: mean 0.003, variance 0.0045
+            assert!((m[i] / nf).abs() < 0.015, "mean {}", m[i] / nf);
+            assert!((v[i] / nf - 1.0).abs() < 0.02, "variance {}", v[i] / nf);
+        }
+        assert!((cross / nf).abs() < 0.015, "correlation {}", cross / nf);
     }
 
     #[test]

@@ -110,6 +110,75 @@ pub fn directivity_db(ka: f32, cos_theta: f32) -> f32 {
     (10.0 * (d * d).max(1.0e-12).log10()).max(DIRECTIVITY_FLOOR_DB)
 }
 
+/// Bins of cos(angle) in [0, 1] of the directivity bounds.
+const BOUND_BINS: usize = 512;
+
+/// Upper bounds of [`directivity_db`] over bins of cos(angle) for one k a: the largest of 33
+/// samples across each bin plus 0.5 dB (the directivity changes by far less than that
+/// between samples). They let the channel drop a path that cannot reach the threshold
+/// without evaluating Bessel functions; a path that might is evaluated exactly, so the
+/// results are the same as without them.
+#[derive(Debug, Clone)]
+pub struct DirectivityBound {
+    ka: f32,
+    bins: Vec<f32>,
+}
+
+impl DirectivityBound {
+    /// The bounds for a piston of `ka`.
+    pub fn new(ka: f32) -> Self {
+        let bins = (0..BOUND_BINS)
+            .map(|b| {
+                (0..=32)
+                    .map(|k| {
+                        let c = (b as f32 + k as f32 / 32.0) / BOUND_BINS as f32;
+                        directivity_db(ka, c.min(1.0))
+                    })
+                    .fold(DIRECTIVITY_FLOOR_DB, f32::max)
+                    + 0.5
+            })
+            .collect();
+        DirectivityBound { ka, bins }
+    }
+
+    /// At least the directivity at `cos` (0 dB if `ka` is not this table's).
+    #[inline]
+    pub fn at(&self, ka: f32, cos: f32) -> f32 {
+        if ka != self.ka {
+            return 0.0;
+        }
+        if cos.is_nan() || cos <= 0.0 {
+            return DIRECTIVITY_FLOOR_DB + 0.5;
+        }
+        let b = ((cos * BOUND_BINS as f32) as usize).min(BOUND_BINS - 1);
+        self.bins[b]
+    }
+}
+
+/// The bounds of the two sonar variants, computed once.
+fn bounds() -> &'static [DirectivityBound; 2] {
+    static B: std::sync::OnceLock<[DirectivityBound; 2]> = std::sync::OnceLock::new();
+    B.get_or_init(|| {
+        [
+            DirectivityBound::new(Variant::Ez3.ka()),
+            DirectivityBound::new(Variant::Ez4.ka()),
+        ]
+    })
+}
+
+/// An upper bound of the directivity of a piston of `ka` at `cos` off its axis.
+#[inline]
+fn directivity_bound(ka: f32, cos: f32) -> f32 {
+    let b = bounds();
+    if ka == b[0].ka {
+        b[0].at(ka, cos)
+    } else if ka == b[1].ka {
+        b[1].at(ka, cos)
+    } else {
+        0.0
+    }
+}
+
 impl ChannelParams {
     /// Transmission loss over `r` metres, dB: `20 log10 r + alpha r` (r at least 1 cm).
     pub fn tl(&self, r: f32) -> f32 {
@@ -371,9 +440,18 @@ impl ChannelParams {
         }
         let cos_rx = dot(r.axis, v) / d.max(1e-6);
         let cos_tx = -dot(axis, v) / d.max(1e-6);
+        let tl = self.tl(d);
+        // cheap first: a path that cannot reach the threshold even at the bounds is dropped
+        // (the callers drop it too once its exact level is known)
+        let bound = self.source_level_db
+            + directivity_bound(e.ka, cos_tx)
+            + directivity_bound(r.ka, cos_rx)
+            - tl;
+        if bound < self.threshold_db {
+            return None;
+        }
         let level =
-            self.source_level_db + directivity_db(e.ka, cos_tx) + directivity_db(r.ka, cos_rx)
-                - self.tl(d);
+            self.source_level_db + directivity_db(e.ka, cos_tx) + directivity_db(r.ka, cos_rx) - tl;
         Some((delay, level))
     }
 
@@ -407,10 +485,13 @@ impl ChannelParams {
         plane: &Plane,
         max_path: f32,
     ) -> Option<Arrival> {
-        // both must be in front of the plane
-        if dot(plane.normal, e.pos) - plane.offset <= 0.0
-            || dot(plane.normal, r.pos) - plane.offset <= 0.0
-        {
+        // both must be in front of the plane, and the image path, at least the sum of their
+        // distances from it, within reach
+        let (de, dr) = (
+            dot(plane.normal, e.pos) - plane.offset,
+            dot(plane.normal, r.pos) - plane.offset,
+        );
+        if de <= 0.0 || dr <= 0.0 || de + dr > max_path {
             return None;
         }
         let img = reflect_point(e.pos, plane);
@@ -461,6 +542,22 @@ mod tests {
         assert!((at(ez4, 27.0) + 20.0).abs() < 2.0, "{}", at(ez4, 27.0));
         assert_eq!(at(ez3, 0.0), 0.0);
         assert_eq!(at(ez3, 120.0), DIRECTIVITY_FLOOR_DB);
+    }
+
+    #[test]
+    fn directivity_bounds_hold_everywhere() {
+        for v in [Variant::Ez3, Variant::Ez4] {
+            let ka = v.ka();
+            for k in 0..=200_000 {
+                let c = k as f32 / 200_000.0 * 1.2 - 0.1;
+                assert!(
+                    directivity_bound(ka, c) >= directivity_db(ka, c),
+                    "{v:?} at cos {c}"
+                );
+            }
+            // and they are tight enough to be of use: within 1 dB in the main lobe
+            assert!(directivity_bound(ka, 0.99) - directivity_db(ka, 0.99) < 1.0);
+        }
     }
 
     #[test]

@@ -57,6 +57,44 @@ impl Grid {
     }
 }
 
+impl Grid {
+    /// Calls `f` with every item in the cells that the segment from `a` to `b`, widened by
+    /// `pad` on each side, touches (a superset of the items within `pad` of it), column by
+    /// column; each item once.
+    pub fn for_each_along(&self, a: [f32; 3], b: [f32; 3], pad: f32, mut f: impl FnMut(u32)) {
+        if self.entries.is_empty() || !(a.iter().chain(&b).all(|v| v.is_finite())) {
+            return;
+        }
+        let c = self.cell;
+        let cell_of = |v: f32| (v / c).floor().clamp(-1.0e9, 1.0e9) as i32;
+        let (x_lo, x_hi) = (a[0].min(b[0]) - pad, a[0].max(b[0]) + pad);
+        let dx = b[0] - a[0];
+        for x in cell_of(x_lo)..=cell_of(x_hi) {
+            // the part of the segment over this column, widened by pad
+            let (cx0, cx1) = ((x as f32 * c).max(x_lo), ((x + 1) as f32 * c).min(x_hi));
+            let (y0, y1) = if dx.abs() < 1e-9 {
+                (a[1].min(b[1]), a[1].max(b[1]))
+            } else {
+                let at = |xv: f32| {
+                    let t = ((xv - a[0]) / dx).clamp(0.0, 1.0);
+                    a[1] + (b[1] - a[1]) * t
+                };
+                let (p, q) = (at(cx0 - pad), at(cx1 + pad));
+                (p.min(q), p.max(q))
+            };
+            let lo = (x, cell_of(y0 - pad));
+            let hi = (x, cell_of(y1 + pad));
+            let start = self.entries.partition_point(|(k, _)| *k < lo);
+            for (k, i) in &self.entries[start..] {
+                if *k > hi {
+                    break;
+                }
+                f(*i);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,6 +121,52 @@ mod tests {
                 }
             }
             assert!(near.len() < pts.len());
+        }
+    }
+
+    #[test]
+    fn finds_every_point_near_a_segment_once() {
+        let pts: Vec<[f32; 3]> = (0..900)
+            .map(|i| {
+                [
+                    (i % 30) as f32 * 0.5 - 5.0,
+                    (i / 30) as f32 * 0.5 - 5.0,
+                    0.0,
+                ]
+            })
+            .collect();
+        let g = Grid::build(2.0, pts.iter().copied());
+        let segs = [
+            ([0.0, 0.0, 0.0], [7.0, 3.0, 0.0]),
+            ([6.0, -4.0, 0.0], [-3.0, 8.0, 0.0]),
+            ([1.0, -5.0, 0.0], [1.0, 9.0, 0.0]),
+            ([2.0, 2.0, 0.0], [2.0, 2.0, 0.0]),
+        ];
+        for (a, b) in segs {
+            let mut seen = Vec::new();
+            g.for_each_along(a, b, 0.4, |i| seen.push(i));
+            let mut unique = seen.clone();
+            unique.sort();
+            unique.dedup();
+            assert_eq!(unique.len(), seen.len(), "an item visited twice");
+            for (i, p) in pts.iter().enumerate() {
+                // distance from p to the segment
+                let (vx, vy) = (b[0] - a[0], b[1] - a[1]);
+                let l2 = vx * vx + vy * vy;
+                let t = if l2 > 0.0 {
+                    (((p[0] - a[0]) * vx + (p[1] - a[1]) * vy) / l2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let d = ((a[0] + vx * t - p[0]).powi(2) + (a[1] + vy * t - p[1]).powi(2)).sqrt();
+                if d <= 0.4 {
+                    assert!(
+                        seen.contains(&(i as u32)),
+                        "missed {i} at {d} from {a:?}-{b:?}"
+                    );
+                }
+            }
+            assert!(seen.len() < pts.len() / 2);
         }
     }
 }

@@ -28,11 +28,16 @@ impl Imu {
         }
     }
 
-    /// Adds noise of `sigma` to each component.
-    pub fn noisy(&mut self, v: [f32; 3], sigma: f32) -> [f32; 3] {
-        let out =
-            core::array::from_fn(|i| v[i] + sigma * self.stream.normal_f32(self.k + i as u64));
-        self.k += 3;
-        out
+    /// Adds noise of `sigma[j]` to each component of the vector `v[j]`: nine normal
+    /// numbers from five draws of the stream (Box-Muller pairs).
+    pub fn noisy(&mut self, v: [[f32; 3]; 3], sigma: [f32; 3]) -> [[f32; 3]; 3] {
+        let mut n = [0.0f32; 10];
+        for p in 0..5 {
+            let [a, b] = self.stream.normal_pair_f32(self.k + p as u64);
+            n[2 * p] = a;
+            n[2 * p + 1] = b;
+        }
+        self.k += 5;
+        core::array::from_fn(|j| core::array::from_fn(|i| v[j][i] + sigma[j] * n[3 * j + i]))
     }
 }

@@ -12,6 +12,8 @@ pub mod copter;
 pub mod downwash;
 pub mod error;
 pub mod fault;
+pub mod flight;
+pub mod fuzzing;
 pub mod grid;
 pub mod imu;
 pub mod ir;

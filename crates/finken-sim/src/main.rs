@@ -70,17 +70,32 @@ mod interrupt {
         STOP.store(true, Ordering::SeqCst);
     }
 
+    const SIGPIPE: i32 = 13;
+    /// SIG_DFL: the default action.
+    const SIG_DFL: usize = 0;
+
     unsafe extern "C" {
-        // POSIX signal(2), from the C library every Rust program on unix links
-        fn signal(signum: i32, handler: extern "C" fn(i32)) -> usize;
+        // POSIX signal(2), from the C library every Rust program on unix links; the
+        // handler is a function's address or SIG_DFL
+        fn signal(signum: i32, handler: usize) -> usize;
+    }
+
+    /// Restores the default action of SIGPIPE (Rust ignores it), so that `finken ... | head`
+    /// ends quietly when the reader goes away, as Unix tools do, instead of panicking.
+    pub fn default_sigpipe() {
+        // SAFETY: setting a signal's disposition to SIG_DFL is always valid.
+        unsafe {
+            signal(SIGPIPE, SIG_DFL);
+        }
     }
 
     /// Installs the handler for SIGINT and SIGTERM.
     pub fn install() {
         // SAFETY: `on_signal` only stores to an atomic, which is allowed in a handler.
         unsafe {
-            signal(SIGINT, on_signal);
-            signal(SIGTERM, on_signal);
+            let handler = on_signal as extern "C" fn(i32) as usize;
+            signal(SIGINT, handler);
+            signal(SIGTERM, handler);
         }
     }
 
@@ -93,6 +108,7 @@ mod interrupt {
 #[cfg(not(unix))]
 mod interrupt {
     pub fn install() {}
+    pub fn default_sigpipe() {}
     pub fn requested() -> bool {
         false
     }
@@ -128,6 +144,7 @@ fn print_summary(s: &Summary) {
 }
 
 fn main() -> ExitCode {
+    interrupt::default_sigpipe();
     let cli = Cli::parse();
     let result: finken_sim::Result<()> = (|| match cli.command {
         Command::List => {

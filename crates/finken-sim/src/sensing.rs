@@ -117,6 +117,12 @@ pub struct SenseContext<'a> {
     pub emission_grid: &'a Grid,
     /// The arena.
     pub arena: &'a Arena,
+    /// Every copter's pose at the start of the step.
+    pub poses: &'a [Pose],
+    /// Every copter's collision shape.
+    pub shapes: &'a [SharedShape],
+    /// The largest bounding-sphere radius of any copter, m.
+    pub max_radius: f32,
     /// Keep each reading for the log.
     pub record_readings: bool,
 }
@@ -129,12 +135,70 @@ const NO_ECHO: Arrival = Arrival {
 };
 
 impl SenseContext<'_> {
-    /// Distance along a ray to the first collider that is not part of `exclude`.
-    fn cast(&self, origin: Vector, dir: Vector, max: f32, exclude: RigidBodyHandle) -> Option<f32> {
-        let filter = QueryFilter::default().exclude_rigid_body(exclude);
-        self.world
-            .cast_ray(&Ray::new(origin, dir), max, true, filter)
-            .map(|(_, toi)| toi)
+    /// The first copter (not `skip`) a ray meets within `max`: distance, normal, index.
+    /// Copters are found by the grid and hit on their exact collision shapes.
+    fn copter_hit(
+        &self,
+        origin: Vector,
+        dir: Vector,
+        max: f32,
+        skip: [Option<u32>; 2],
+    ) -> Option<(f32, Vector, u32)> {
+        let end = origin + dir * max;
+        let r2 = self.max_radius * self.max_radius;
+        let mut best: Option<(f32, Vector, u32)> = None;
+        self.copter_grid
+            .for_each_along(origin.to_array(), end.to_array(), self.max_radius, |j| {
+                if skip.contains(&Some(j)) {
+                    return;
+                }
+                let pose = &self.poses[j as usize];
+                let oc = pose.translation - origin;
+                let t = oc.dot(dir).clamp(0.0, max);
+                if (oc - dir * t).length_squared() > r2 {
+                    return; // the ray passes outside the bounding sphere
+                }
+                let limit = best.map_or(max, |b| b.0);
+                if let Some(hit) = self.shapes[j as usize].cast_ray_and_get_normal(
+                    pose,
+                    &Ray::new(origin, dir),
+                    limit,
+                    true,
+                ) && best.is_none_or(|b| (hit.time_of_impact, j) < (b.0, b.2))
+                {
+                    best = Some((hit.time_of_impact, hit.normal, j));
+                }
+            });
+        best
+    }
+
+    /// The first static surface (walls, floor, ceiling, boxes, obstacles) a ray meets.
+    fn static_hit(&self, origin: Vector, dir: Vector, max: f32) -> Option<(f32, Vector, Surface)> {
+        let qp = self
+            .world
+            .query_pipeline_with_filter(QueryFilter::only_fixed());
+        let (h, hit) = qp.cast_ray_and_get_normal(&Ray::new(origin, dir), max, true)?;
+        let surface = self
+            .world
+            .colliders
+            .get(h)
+            .map_or(Surface::Floor, |co| Surface::from_user_data(co.user_data));
+        Some((hit.time_of_impact, hit.normal, surface))
+    }
+
+    /// The first surface or other copter a ray meets: distance and normal.
+    fn first_hit(&self, origin: Vector, dir: Vector, max: f32, own: u32) -> Option<(f32, Vector)> {
+        let s = self.static_hit(origin, dir, max).map(|(t, n, _)| (t, n));
+        let limit = s.map_or(max, |h| h.0);
+        match self.copter_hit(origin, dir, limit, [Some(own), None]) {
+            Some((t, n, _)) if s.is_none_or(|h| t < h.0) => Some((t, n)),
+            _ => s,
+        }
+    }
+
+    /// Distance along a ray to the first surface or copter other than `own`.
+    fn cast(&self, origin: Vector, dir: Vector, max: f32, own: u32) -> Option<f32> {
+        self.first_hit(origin, dir, max, own).map(|h| h.0)
     }
 
     /// The range a geometry-only sonar reports (`ray`, `vrep_cone`; `beam` casts its axis).
@@ -144,28 +208,22 @@ impl SenseContext<'_> {
         dir: Vector,
         up: Vector,
         model: GeometryModel,
-        body: RigidBodyHandle,
+        own: u32,
     ) -> Option<f32> {
         match model {
             GeometryModel::Ray | GeometryModel::Beam => {
-                self.cast(origin, dir, sonar::MAX_RANGE, body)
+                self.cast(origin, dir, sonar::MAX_RANGE, own)
             }
             GeometryModel::VrepCone => {
                 let side = up.cross(dir);
-                let filter = QueryFilter::default().exclude_rigid_body(body);
-                let qp = self.world.query_pipeline_with_filter(filter);
                 let cos_max = sonar::VREP_MAX_NORMAL_ANGLE.cos();
                 self.cones
                     .iter()
                     .filter_map(|d| {
                         let ray_dir = dir * d[0] + side * d[1] + up * d[2];
-                        let (_, hit) = qp.cast_ray_and_get_normal(
-                            &Ray::new(origin, ray_dir),
-                            sonar::MAX_RANGE,
-                            true,
-                        )?;
-                        (hit.normal.dot(-ray_dir) >= cos_max && hit.time_of_impact >= 0.1)
-                            .then_some(hit.time_of_impact)
+                        let (toi, normal) =
+                            self.first_hit(origin, ray_dir, sonar::MAX_RANGE, own)?;
+                        (normal.dot(-ray_dir) >= cos_max && toi >= 0.1).then_some(toi)
                     })
                     .min_by(f32::total_cmp)
             }
@@ -174,24 +232,19 @@ impl SenseContext<'_> {
 
     /// Whether the straight line from `a` to `b` is clear, ignoring `own` and the copter
     /// `target` (if any).
-    fn clear(&self, a: Vector, b: Vector, own: RigidBodyHandle, target: Option<u32>) -> bool {
+    fn clear(&self, a: Vector, b: Vector, own: u32, target: Option<u32>) -> bool {
         let v = b - a;
         let d = v.length();
         if d < 1e-4 {
             return true;
         }
-        let filter = QueryFilter::default().exclude_rigid_body(own);
-        match self.world.cast_ray(&Ray::new(a, v / d), d, true, filter) {
-            None => true,
-            Some((h, toi)) => {
-                toi >= d - 0.02
-                    || self.world.colliders.get(h).is_some_and(|co| {
-                        target.is_some_and(|t| {
-                            Surface::from_user_data(co.user_data) == Surface::Copter(t)
-                        })
-                    })
-            }
+        let dir = v / d;
+        let reach = d - 0.02;
+        if self.static_hit(a, dir, d).is_some_and(|h| h.0 < reach) {
+            return false;
         }
+        self.copter_hit(a, dir, reach, [Some(own), target])
+            .is_none()
     }
 
     /// The sonar's own echo by the beam: the room's planes by image sources, other copters
@@ -204,7 +257,7 @@ impl SenseContext<'_> {
             if let Some(a) = ch.plane_echo(r, plane) {
                 let range = channel::plane_distance(plane, r.pos);
                 let foot = pos - vec3(plane.normal) * range;
-                if self.clear(pos, foot, c.body, None) {
+                if self.clear(pos, foot, c.index, None) {
                     best = Arrival::earliest(best, a);
                 }
             }
@@ -224,7 +277,7 @@ impl SenseContext<'_> {
                 return;
             }
             if let Some(a) = ch.copter_echo(r, centre, j)
-                && self.clear(pos, vec3(centre), c.body, Some(j))
+                && self.clear(pos, vec3(centre), c.index, Some(j))
             {
                 best = Arrival::earliest(best, a);
             }
@@ -233,8 +286,9 @@ impl SenseContext<'_> {
             let axis = vec3(r.axis);
             let side = up.cross(axis).normalize_or_zero();
             let up = axis.cross(side);
-            let filter = QueryFilter::default().exclude_rigid_body(c.body);
-            let qp = self.world.query_pipeline_with_filter(filter);
+            let qp = self
+                .world
+                .query_pipeline_with_filter(QueryFilter::only_fixed());
             for d in self.cones {
                 let dir = axis * d[0] + side * d[1] + up * d[2];
                 let Some((h, hit)) =
@@ -287,7 +341,7 @@ impl SenseContext<'_> {
                     }
                     let target = Some(e.copter);
                     let clear =
-                        |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.body, target);
+                        |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.index, target);
                     if let Some(a) = ch.direct(&w.receiver, e, max_path, &clear) {
                         best = Arrival::earliest(best, a);
                     }
@@ -354,9 +408,8 @@ impl SenseContext<'_> {
             c.commands = [0.0; 4];
             return;
         }
-        let body = &self.world.bodies[c.body];
-        let pose = *body.position();
-        let (linvel, angvel) = (body.linvel(), body.angvel());
+        let pose = c.state.pose;
+        let (linvel, angvel) = (c.state.linvel, c.state.angvel);
         let sonar_now = c.sonar_clock_us(self.now_us);
         let dt_us = self.dt as f64 * 1.0e6;
         // Windows that closed before this step: every emission that can reach them is known.
@@ -397,7 +450,7 @@ impl SenseContext<'_> {
             let own = match geometry {
                 GeometryModel::Beam => self.own_echo(c, &receiver, up),
                 g => self
-                    .geometric_range(origin, dir, up, g, c.body)
+                    .geometric_range(origin, dir, up, g, c.index)
                     .map(|r| Arrival {
                         delay_us: self.channel.flight_us(2.0 * r),
                         level_db: f32::INFINITY,
@@ -469,7 +522,7 @@ impl SenseContext<'_> {
         } else if c.ir.due(self.now_us) {
             // the ray only when the sensor refreshes; it holds its output in between
             let ir_range = self
-                .cast(ir_origin, down, IR_MAX_RANGE, c.body)
+                .cast(ir_origin, down, IR_MAX_RANGE, c.index)
                 .map(|r| (r - IR_INSET).max(0.0));
             c.ir.read(self.now_us, ir_range)
         } else {
@@ -484,15 +537,19 @@ impl SenseContext<'_> {
             y: -q.y,
             z: -q.z,
         };
-        let rates = c
-            .imu
-            .noisy(frd_from_flu(rates_flu.to_array()), crate::imu::RATE_NOISE);
         let accel_world = (linvel - c.prev_linvel) / self.dt - Vector::new(0.0, 0.0, -GRAVITY);
-        let accel = c.imu.noisy(
-            frd_from_flu((q.inverse() * accel_world).to_array()),
-            crate::imu::ACCEL_NOISE,
+        let [euler, rates, accel] = c.imu.noisy(
+            [
+                attitude.to_euler(),
+                frd_from_flu(rates_flu.to_array()),
+                frd_from_flu((q.inverse() * accel_world).to_array()),
+            ],
+            [
+                crate::imu::ATTITUDE_NOISE,
+                crate::imu::RATE_NOISE,
+                crate::imu::ACCEL_NOISE,
+            ],
         );
-        let euler = c.imu.noisy(attitude.to_euler(), crate::imu::ATTITUDE_NOISE);
         c.imu_output = [euler, rates, accel];
         let input = SensorInput {
             attitude: Quat::from_euler(euler[0], euler[1], euler[2]),

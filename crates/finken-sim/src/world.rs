@@ -14,6 +14,7 @@ use crate::channel::Emission;
 use crate::copter::{AirframeParams, GRAVITY, Motors};
 use crate::downwash::DownwashParams;
 use crate::fault::{Fault, FaultKind, SonarState};
+use crate::flight::{BodyState, CONTACT_MARGIN, RELEASE_MARGIN};
 use crate::grid::Grid;
 use crate::imu::Imu;
 use crate::ir::IrSensor;
@@ -155,6 +156,12 @@ pub struct Copter {
     pub clock_origin: (f64, u64),
     /// What its active faults do to it.
     pub afflictions: crate::fault::Afflictions,
+    /// Its pose and velocities (finken's, whether it flies free or rapier has it).
+    pub state: BodyState,
+    /// Whether rapier simulates it this step (near a contact, parked or crashed).
+    pub in_rapier: bool,
+    /// Its pose at the start of the step (to fall back on if its state goes non-finite).
+    pub(crate) last_pose: Pose,
     /// The scenario's seed, for the watching pilot's targets.
     pub(crate) pilot_seed: u64,
     /// The IMU as telemetry reports it: attitude (roll, pitch, yaw; NED to FRD), body rates
@@ -200,6 +207,10 @@ pub struct Simulation {
     record_readings: bool,
     faults: Vec<Fault>,
     fault_state: Vec<FaultState>,
+    shapes: Vec<SharedShape>,
+    radii: Vec<f32>,
+    max_radius: f32,
+    static_boxes: Vec<([f32; 3], [f32; 3])>,
 }
 
 /// Where a fault stands in the run.
@@ -294,6 +305,27 @@ fn build_arena(world: &mut PhysicsWorld, arena: &Arena) {
     }
 }
 
+/// The world-aligned boxes around the arena's boxes and obstacles, for the contact check.
+fn static_aabbs(world: &PhysicsWorld, arena: &Arena) -> Vec<([f32; 3], [f32; 3])> {
+    if arena.boxes.is_empty() && arena.obstacles.is_empty() {
+        return Vec::new();
+    }
+    world
+        .colliders
+        .iter()
+        .filter(|(_, co)| {
+            matches!(
+                Surface::from_user_data(co.user_data),
+                Surface::Box(_) | Surface::Obstacle(_)
+            )
+        })
+        .map(|(_, co)| {
+            let a = co.compute_aabb();
+            (a.mins.to_array(), a.maxs.to_array())
+        })
+        .collect()
+}
+
 /// The copter's colliders: the body box, two arms and four rotor discs, as one compound.
 fn copter_shape(a: &AirframeParams) -> SharedShape {
     let [bx, by, bz] = a.body_size;
@@ -327,6 +359,7 @@ impl Simulation {
         world.integration_parameters.dt = dt;
         build_arena(&mut world, &resolved.arena);
         let mut copters = Vec::with_capacity(s.copters.len());
+        let mut shapes = Vec::with_capacity(s.copters.len());
         for (i, spec) in s.copters.iter().enumerate() {
             let index = i as u32;
             let airframe = spec.airframe_params();
@@ -354,7 +387,9 @@ impl Simulation {
                 .user_data(Surface::Copter(index).to_user_data())
                 .build();
             let body = world.bodies.insert(body);
-            let collider = ColliderBuilder::new(copter_shape(&airframe))
+            let shape = copter_shape(&airframe);
+            shapes.push(shape.clone());
+            let collider = ColliderBuilder::new(shape)
                 .density(0.0)
                 .friction(0.8)
                 .restitution(0.1)
@@ -413,6 +448,9 @@ impl Simulation {
                 clock_scale: 1.0 + ppm * 1.0e-6,
                 boot_us: phase_us,
                 clock_origin: (0.0, phase_us),
+                state: BodyState::of(&world.bodies[body]),
+                in_rapier: true,
+                last_pose: *world.bodies[body].position(),
                 afflictions: crate::fault::Afflictions::default(),
                 pilot_seed: s.seed,
                 imu_output: [[0.0; 3]; 3],
@@ -446,7 +484,17 @@ impl Simulation {
             };
             faults.len()
         ];
-        Ok(Simulation {
+        let radii: Vec<f32> = shapes
+            .iter()
+            .map(|sh| sh.compute_local_bounding_sphere().radius())
+            .collect();
+        let max_radius = radii.iter().copied().fold(0.0, f32::max);
+        let static_boxes = static_aabbs(&world, &resolved.arena);
+        let mut sim = Simulation {
+            shapes,
+            radii,
+            max_radius,
+            static_boxes,
             link,
             faults,
             fault_state,
@@ -464,7 +512,9 @@ impl Simulation {
             next_track: 0,
             cones: sonar::cone_directions(sonar::VREP_HALF_ANGLE),
             threads: 1,
-        })
+        };
+        sim.hand_over();
+        Ok(sim)
     }
 
     /// Simulated time, s.
@@ -499,13 +549,13 @@ impl Simulation {
 
     /// Pose of copter `i`: position and rotation (world from FLU body).
     pub fn pose(&self, i: usize) -> Pose {
-        *self.world.bodies[self.copters[i].body].position()
+        self.copters[i].state.pose
     }
 
     /// Linear and angular velocity (world frame) of copter `i`.
     pub fn velocity(&self, i: usize) -> (Vector, Vector) {
-        let b = &self.world.bodies[self.copters[i].body];
-        (b.linvel(), b.angvel())
+        let s = &self.copters[i].state;
+        (s.linvel, s.angvel)
     }
 
     /// Sets how many threads the sensing and flight-software stage uses (1 = this thread).
@@ -526,8 +576,12 @@ impl Simulation {
         let centres: Vec<[f32; 3]> = self
             .copters
             .iter()
-            .map(|c| self.world.bodies[c.body].translation().to_array())
+            .map(|c| c.state.pose.translation.to_array())
             .collect();
+        let poses: Vec<Pose> = self.copters.iter().map(|c| c.state.pose).collect();
+        for c in &mut self.copters {
+            c.last_pose = c.state.pose;
+        }
         let copter_grid = Grid::build(GRID_CELL, centres.iter().copied());
         let ctx = SenseContext {
             world: &self.world,
@@ -542,6 +596,9 @@ impl Simulation {
             emission_grid: &self.emission_grid,
             arena: &self.resolved.arena,
             record_readings: self.record_readings,
+            poses: &poses,
+            shapes: &self.shapes,
+            max_radius: self.max_radius,
         };
         if self.threads <= 1 || self.copters.len() < 2 * self.threads {
             for c in &mut self.copters {
@@ -568,14 +625,18 @@ impl Simulation {
             self.emission_grid = Grid::build(GRID_CELL, self.emissions.iter().map(|e| e.pos));
         }
         let t2 = std::time::Instant::now();
-        // 2. Forces.
+        // 2. Forces, and free flight integrated by finken; copters near a contact go to
+        // rapier with their forces.
         let dt = self.dt;
         let downwash = self.downwash_forces(&copter_grid, &centres);
+        let gravity = self.world.gravity;
+        let mut any_in_rapier = false;
         for (c, extra_down) in self.copters.iter_mut().zip(downwash) {
-            let b = &mut self.world.bodies[c.body];
             if c.spec.mode == Mode::Parked {
                 c.yaw += c.turn_rate * dt;
-                b.set_next_kinematic_rotation(Rotation::from_rotation_z(c.yaw));
+                self.world.bodies[c.body]
+                    .set_next_kinematic_rotation(Rotation::from_rotation_z(c.yaw));
+                any_in_rapier = true;
                 continue;
             }
             let a = &c.airframe;
@@ -591,22 +652,35 @@ impl Simulation {
                 // reaction torque: the yaw mixing sign says which way (FRD), z flips to FLU
                 torque_flu.z -= finken_core::attitude::MIX_YAW[k] * a.yaw_torque_per_newton * f[k];
             }
-            let rot = b.position().rotation;
+            let st = &mut c.state;
+            let rot = st.pose.rotation;
             let thrust = rot * Vector::new(0.0, 0.0, f.iter().sum::<f32>());
-            let force = thrust - b.linvel() * a.linear_drag - Vector::Z * extra_down;
-            let torque = rot * torque_flu - b.angvel() * a.angular_drag;
-            b.reset_forces(false);
-            b.reset_torques(false);
-            b.add_force(force, true);
-            b.add_torque(torque, true);
+            let force = thrust - st.linvel * a.linear_drag - Vector::Z * extra_down;
+            let torque = rot * torque_flu - st.angvel * a.angular_drag;
+            if c.in_rapier {
+                let b = &mut self.world.bodies[c.body];
+                b.reset_forces(false);
+                b.reset_torques(false);
+                b.add_force(force, true);
+                b.add_torque(torque, true);
+                any_in_rapier = true;
+            } else if c.crash.is_none() {
+                crate::flight::integrate(st, force, torque, a.mass, a.inertia(), gravity, dt);
+            }
         }
-        // 3. Physics.
+        // 3. Physics: rapier for the copters near contacts (skipped when there are none).
         let t3 = std::time::Instant::now();
-        self.world.step();
+        if any_in_rapier {
+            self.world.step();
+            for c in self.copters.iter_mut().filter(|c| c.in_rapier) {
+                c.state = BodyState::of(&self.world.bodies[c.body]);
+            }
+        }
         let t4 = std::time::Instant::now();
         self.step += 1;
-        // 4. Crashes.
+        // 4. Crashes, then who needs rapier next step.
         self.detect_crashes();
+        self.hand_over();
         // 5. Telemetry: what is due on each copter's clock goes onto the link.
         self.step_telemetry();
         // 6. Tracking statistics at the tracking rate.
@@ -803,8 +877,11 @@ impl Simulation {
 
     /// Sets a copter's linear velocity (world frame, m/s): for fault injection and tests.
     pub fn set_velocity(&mut self, i: usize, linvel: [f32; 3]) {
-        if let Some(c) = self.copters.get(i) {
-            self.world.bodies[c.body].set_linvel(vec3(linvel), true);
+        if let Some(c) = self.copters.get_mut(i) {
+            c.state.linvel = vec3(linvel);
+            if c.in_rapier {
+                self.world.bodies[c.body].set_linvel(vec3(linvel), true);
+            }
         }
     }
 
@@ -825,15 +902,21 @@ impl Simulation {
                 },
             )
             .collect();
-        // a state that is non-finite without rapier noticing (defensive)
-        for (i, c) in self.copters.iter().enumerate() {
-            let b = &self.world.bodies[c.body];
-            let p = b.position();
-            let finite = p.translation.is_finite()
-                && p.rotation.is_finite()
-                && b.linvel().is_finite()
-                && b.angvel().is_finite();
-            if !finite {
+        // a free-flying copter whose state went non-finite: back to its last finite pose,
+        // at rest (as rapier's quarantine does)
+        for (i, c) in self.copters.iter_mut().enumerate() {
+            if !c.state.is_finite() {
+                let pose = self.world.bodies[c.body].position();
+                c.state = BodyState {
+                    pose: if c.last_pose.translation.is_finite() && c.last_pose.rotation.is_finite()
+                    {
+                        c.last_pose
+                    } else {
+                        *pose
+                    },
+                    linvel: Vector::ZERO,
+                    angvel: Vector::ZERO,
+                };
                 failed.push(i);
             }
         }
@@ -843,8 +926,9 @@ impl Simulation {
             if i >= self.copters.len() || self.copters[i].crash.is_some() {
                 continue;
             }
-            let body = self.copters[i].body;
-            self.world.bodies[body].set_enabled(false);
+            let c = &mut self.copters[i];
+            c.in_rapier = false;
+            self.world.bodies[c.body].set_enabled(false);
             self.mark_crashed(
                 i,
                 Crash {
@@ -854,6 +938,81 @@ impl Simulation {
                 },
             );
         }
+    }
+
+    /// Decides which copters rapier simulates next step: parked and crashed ones (not those
+    /// taken out for a non-finite state), and any whose bounding sphere comes within
+    /// [`CONTACT_MARGIN`] of a room plane, a box, an obstacle or another copter (plus
+    /// [`RELEASE_MARGIN`] to leave). A copter entering rapier takes its state along.
+    fn hand_over(&mut self) {
+        let centres: Vec<[f32; 3]> = self
+            .copters
+            .iter()
+            .map(|c| c.state.pose.translation.to_array())
+            .collect();
+        let grid = Grid::build(GRID_CELL, centres.iter().copied());
+        let reach = 2.0 * self.max_radius + CONTACT_MARGIN + RELEASE_MARGIN;
+        let wanted: Vec<bool> = (0..self.copters.len())
+            .map(|i| {
+                let c = &self.copters[i];
+                if matches!(c.crash, Some(k) if k.cause == Surface::NonFinite) {
+                    return false;
+                }
+                if c.crash.is_some() || c.spec.mode == Mode::Parked {
+                    return true;
+                }
+                let margin = if c.in_rapier {
+                    CONTACT_MARGIN + RELEASE_MARGIN
+                } else {
+                    CONTACT_MARGIN
+                };
+                let p = centres[i];
+                let r = self.radii[i] + margin;
+                if self
+                    .planes
+                    .iter()
+                    .any(|pl| crate::channel::plane_distance(pl, p) < r)
+                {
+                    return true;
+                }
+                if self
+                    .static_boxes
+                    .iter()
+                    .any(|(lo, hi)| (0..3).all(|k| p[k] > lo[k] - r && p[k] < hi[k] + r))
+                {
+                    return true;
+                }
+                let mut near = false;
+                grid.for_each_near(p, reach, |j| {
+                    if j as usize == i || near {
+                        return;
+                    }
+                    let q = centres[j as usize];
+                    let d2 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>();
+                    let lim = r + self.radii[j as usize];
+                    near = d2 < lim * lim;
+                });
+                near
+            })
+            .collect();
+        for (c, want) in self.copters.iter_mut().zip(wanted) {
+            if want == c.in_rapier {
+                continue;
+            }
+            let b = &mut self.world.bodies[c.body];
+            if want {
+                c.state.write(b);
+                b.set_enabled(true);
+            } else {
+                b.set_enabled(false);
+            }
+            c.in_rapier = want;
+        }
+    }
+
+    /// How many copters rapier simulates now.
+    pub fn copters_in_rapier(&self) -> usize {
+        self.copters.iter().filter(|c| c.in_rapier).count()
     }
 
     /// Records a crash of copter `i` and its event.
@@ -872,7 +1031,7 @@ impl Simulation {
         let time_s = self.time_s();
         for i in 0..self.copters.len() {
             let c = &self.copters[i];
-            if c.crash.is_some() || c.spec.mode == Mode::Parked {
+            if c.crash.is_some() || c.spec.mode == Mode::Parked || !c.in_rapier {
                 continue;
             }
             let mut hit: Option<(Surface, f32)> = None;
@@ -924,7 +1083,7 @@ impl Simulation {
         let positions: Vec<Vector> = self
             .copters
             .iter()
-            .map(|c| self.world.bodies[c.body].translation())
+            .map(|c| c.state.pose.translation)
             .collect();
         let nearest = nearest_distances(&positions);
         for (i, c) in self.copters.iter_mut().enumerate() {
@@ -946,12 +1105,12 @@ impl Simulation {
     pub fn state_hash(&self) -> u64 {
         let mut h = Fnv::new();
         for c in &self.copters {
-            let b = &self.world.bodies[c.body];
-            let p = b.position();
+            let b = &c.state;
+            let p = b.pose;
             for v in [
                 p.translation.to_array(),
-                b.linvel().to_array(),
-                b.angvel().to_array(),
+                b.linvel.to_array(),
+                b.angvel.to_array(),
             ] {
                 v.iter().for_each(|x| h.f32(*x));
             }

@@ -25,9 +25,9 @@ fn hash_of(name: &str, seconds: f64, threads: usize) -> String {
 fn golden_hashes() {
     // (scenario, seconds, hash)
     let golden = [
-        ("sim-2", 5.0, "b39dd4029320d664"),
-        ("lab-boxes", 5.0, "85d37b05c4ab08d1"),
-        ("lab-takeoff", 20.0, "80f47d0a0cebb734"),
+        ("sim-2", 5.0, "bfc8012899612c16"),
+        ("lab-boxes", 5.0, "cd35b0efe9fbfa9b"),
+        ("lab-takeoff", 20.0, "6e1a660af20cb04f"),
     ];
     let mut wrong = Vec::new();
     for (name, secs, want) in golden {

@@ -1,0 +1,4 @@
+//! Fuzz target: see finken_sim::fuzzing::core.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| finken_sim::fuzzing::core(data));
