@@ -82,6 +82,10 @@ pub const SCENARIOS: &[(&str, &str)] = &[
         "lab-boxes",
         include_str!("../../../arenas/scenarios/lab-boxes.toml"),
     ),
+    (
+        "peer-hover",
+        include_str!("../../../arenas/scenarios/peer-hover.toml"),
+    ),
 ];
 
 /// The scenario `finken run` uses when none is named: the paper's real experiment 2, the
@@ -162,14 +166,28 @@ pub fn load(name_or_path: &str) -> crate::Result<Resolved> {
 /// `n` copters hovering with Wall-Avoid in a hall sized for one copter per 4 square metres
 /// (a 2 m grid), for scaling studies: `finken run hall --copters N`.
 pub fn hall_scenario(n: usize, duration_s: f64, seed: u64) -> Resolved {
+    hall_scenario_sized(n, None, duration_s, seed)
+}
+
+/// The smallest hall side [`hall_scenario_sized`] accepts for `n` copters, m: 0.6 m between
+/// neighbours on the grid (a copter spans 0.41 m rotor tip to rotor tip).
+pub fn min_hall_side(n: usize) -> f32 {
+    0.6 * (n as f64).sqrt().ceil().max(1.0) as f32
+}
+
+/// [`hall_scenario`] in a square hall of `side` metres (None: 2 m per copter along each
+/// side, one copter per 4 m^2), the copters on a grid spread evenly over it. `side` must
+/// be at least [`min_hall_side`].
+pub fn hall_scenario_sized(n: usize, side: Option<f32>, duration_s: f64, seed: u64) -> Resolved {
     let per_side = (n as f64).sqrt().ceil().max(1.0) as usize;
-    let side = 2.0 * per_side as f32;
+    let side = side.unwrap_or(2.0 * per_side as f32);
+    let spacing = side / per_side as f32;
     let copters = (0..n)
         .map(|i| crate::scenario::CopterSpec {
             id: format!("c{i}"),
             position: vec![
-                1.0 + 2.0 * (i % per_side) as f32,
-                1.0 + 2.0 * (i / per_side) as f32,
+                spacing / 2.0 + spacing * (i % per_side) as f32,
+                spacing / 2.0 + spacing * (i / per_side) as f32,
             ],
             yaw_deg: 0.0,
             airframe: crate::copter::Airframe::default(),

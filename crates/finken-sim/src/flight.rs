@@ -10,11 +10,33 @@
 use rapier3d::prelude::*;
 
 /// Gap between a copter's bounding sphere and a surface or another copter's below which
-/// rapier takes the copter, m. A copter moves at most 2.5 cm in a 400 Hz step at 10 m/s;
-/// 0.1 m leaves rapier's contact prediction time to see the contact coming.
-pub const CONTACT_MARGIN: f32 = 0.10;
+/// rapier takes the copter, m, on top of twice the distance both can close in one step
+/// ([`contact_margin`]): rapier then sees every contact coming at least a step ahead.
+pub const CONTACT_MARGIN: f32 = 0.02;
 /// Extra gap a copter in rapier must have before it flies free again, m (hysteresis).
-pub const RELEASE_MARGIN: f32 = 0.05;
+pub const RELEASE_MARGIN: f32 = 0.02;
+
+/// The gap below which two bodies (or a body and a wall) closing at `speed` m/s go to
+/// rapier, with steps of `dt` s.
+pub fn contact_margin(speed: f32, dt: f32) -> f32 {
+    CONTACT_MARGIN + 2.0 * speed.max(0.0) * dt
+}
+
+/// The radius of the smallest sphere about the body origin that holds every part of a
+/// compound shape (each part's bounding sphere, placed).
+pub fn bounding_radius(shape: &SharedShape) -> f32 {
+    match shape.as_compound() {
+        Some(c) => c
+            .shapes()
+            .iter()
+            .map(|(pose, part)| {
+                let bs = part.compute_local_bounding_sphere();
+                (*pose * bs.center()).length() + bs.radius()
+            })
+            .fold(0.0, f32::max),
+        None => shape.compute_local_bounding_sphere().radius(),
+    }
+}
 
 /// Position, orientation and velocities of a body (world frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,6 +110,27 @@ mod tests {
             linvel: Vector::ZERO,
             angvel: Vector::ZERO,
         }
+    }
+
+    #[test]
+    fn a_copters_bounding_radius_reaches_its_rotor_tips() {
+        // a rotor disc of radius r at (a, a, z): |centre| + sqrt(r^2 + half-thickness^2)
+        let disc = SharedShape::cylinder(0.005, 0.0637);
+        let pose = Pose::from_parts(
+            Vector::new(0.1, 0.1, 0.02),
+            Rotation::from_rotation_x(core::f32::consts::FRAC_PI_2),
+        );
+        let c = SharedShape::compound(vec![
+            (Pose::IDENTITY, SharedShape::cuboid(0.05, 0.05, 0.025)),
+            (pose, disc),
+        ]);
+        let want =
+            (0.1f32 * 0.1 * 2.0 + 0.02 * 0.02).sqrt() + (0.0637f32 * 0.0637 + 0.005 * 0.005).sqrt();
+        assert!(
+            (bounding_radius(&c) - want).abs() < 1e-4,
+            "{}",
+            bounding_radius(&c)
+        );
     }
 
     #[test]

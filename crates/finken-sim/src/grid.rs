@@ -1,12 +1,18 @@
 //! A uniform grid over the horizontal plane for spatial culling: items sorted by cell, so
 //! that a query visits only the cells within its radius. Building sorts by (cell, index),
-//! so queries visit items in the same order on every run; no hash map is involved.
+//! so queries visit items in the same order on every run; no hash map is involved. A dense
+//! index of cell starts (when the items' extent is small enough) makes each cell a lookup.
 
 /// Items (by index) bucketed into square cells.
 #[derive(Debug, Clone, Default)]
 pub struct Grid {
     cell: f32,
     entries: Vec<((i32, i32), u32)>,
+    /// The cells over the items' extent, column-major from `origin`: `starts[c]` is where
+    /// cell `c`'s items begin in `entries` (dense index; empty if the extent is too large).
+    starts: Vec<u32>,
+    origin: (i32, i32),
+    dims: (i32, i32),
 }
 
 impl Grid {
@@ -17,7 +23,45 @@ impl Grid {
             .map(|(i, p)| (Self::key_of(cell, p), i as u32))
             .collect();
         entries.sort_unstable();
-        Grid { cell, entries }
+        let mut g = Grid {
+            cell,
+            entries,
+            starts: Vec::new(),
+            origin: (0, 0),
+            dims: (0, 0),
+        };
+        g.index();
+        g
+    }
+
+    /// Builds the dense index of cell starts when the items' extent is small enough (at
+    /// most four cells per item, plus 4096).
+    fn index(&mut self) {
+        let (Some(first), Some(last)) = (self.entries.first(), self.entries.last()) else {
+            return;
+        };
+        let (x0, x1) = (first.0.0, last.0.0);
+        let (y0, y1) = self
+            .entries
+            .iter()
+            .fold((i32::MAX, i32::MIN), |(lo, hi), ((_, y), _)| {
+                (lo.min(*y), hi.max(*y))
+            });
+        let (nx, ny) = (x1 as i64 - x0 as i64 + 1, y1 as i64 - y0 as i64 + 1);
+        if nx * ny > 4 * self.entries.len() as i64 + 4096 {
+            return;
+        }
+        let (nx, ny) = (nx as i32, ny as i32);
+        let mut starts = vec![0u32; (nx * ny) as usize + 1];
+        for ((x, y), _) in &self.entries {
+            starts[((x - x0) * ny + (y - y0)) as usize + 1] += 1;
+        }
+        for c in 1..starts.len() {
+            starts[c] += starts[c - 1];
+        }
+        self.starts = starts;
+        self.origin = (x0, y0);
+        self.dims = (nx, ny);
     }
 
     fn key_of(cell: f32, p: [f32; 3]) -> (i32, i32) {
@@ -35,6 +79,38 @@ impl Grid {
         self.entries.is_empty()
     }
 
+    /// Calls `f` with the items of column `x`, cells `y_lo..=y_hi`, in key order.
+    #[inline]
+    fn column(&self, x: i32, y_lo: i32, y_hi: i32, f: &mut impl FnMut(u32)) {
+        if !self.starts.is_empty() {
+            let (x0, y0) = self.origin;
+            let (nx, ny) = self.dims;
+            if x < x0 || x >= x0 + nx {
+                return;
+            }
+            let (lo, hi) = (y_lo.max(y0), y_hi.min(y0 + ny - 1));
+            if lo > hi {
+                return;
+            }
+            let base = ((x - x0) * ny) as usize;
+            let a = self.starts[base + (lo - y0) as usize] as usize;
+            let b = self.starts[base + (hi - y0) as usize + 1] as usize;
+            for (_, i) in &self.entries[a..b] {
+                f(*i);
+            }
+            return;
+        }
+        let lo = (x, y_lo);
+        let hi = (x, y_hi);
+        let start = self.entries.partition_point(|(k, _)| *k < lo);
+        for (k, i) in &self.entries[start..] {
+            if *k > hi {
+                break;
+            }
+            f(*i);
+        }
+    }
+
     /// Calls `f` with every item in the cells that a disc of `radius` around `p` touches (a
     /// superset of the items within `radius`), cell by cell in key order.
     pub fn for_each_near(&self, p: [f32; 3], radius: f32, mut f: impl FnMut(u32)) {
@@ -44,23 +120,14 @@ impl Grid {
         let (cx, cy) = Self::key_of(self.cell, p);
         let r = (radius / self.cell).ceil() as i32;
         for x in cx.saturating_sub(r)..=cx.saturating_add(r) {
-            let lo = (x, cy.saturating_sub(r));
-            let hi = (x, cy.saturating_add(r));
-            let start = self.entries.partition_point(|(k, _)| *k < lo);
-            for (k, i) in &self.entries[start..] {
-                if *k > hi {
-                    break;
-                }
-                f(*i);
-            }
+            self.column(x, cy.saturating_sub(r), cy.saturating_add(r), &mut f);
         }
     }
-}
 
-impl Grid {
     /// Calls `f` with every item in the cells that the segment from `a` to `b`, widened by
     /// `pad` on each side, touches (a superset of the items within `pad` of it), column by
-    /// column; each item once.
+    /// column from `a`'s end towards `b`'s (so that a ray meets near items first); each item
+    /// once.
     pub fn for_each_along(&self, a: [f32; 3], b: [f32; 3], pad: f32, mut f: impl FnMut(u32)) {
         if self.entries.is_empty() || !(a.iter().chain(&b).all(|v| v.is_finite())) {
             return;
@@ -69,7 +136,10 @@ impl Grid {
         let cell_of = |v: f32| (v / c).floor().clamp(-1.0e9, 1.0e9) as i32;
         let (x_lo, x_hi) = (a[0].min(b[0]) - pad, a[0].max(b[0]) + pad);
         let dx = b[0] - a[0];
-        for x in cell_of(x_lo)..=cell_of(x_hi) {
+        let (first, last) = (cell_of(x_lo), cell_of(x_hi));
+        let columns = (last - first + 1).max(0);
+        for k in 0..columns {
+            let x = if dx < 0.0 { last - k } else { first + k };
             // the part of the segment over this column, widened by pad
             let (cx0, cx1) = ((x as f32 * c).max(x_lo), ((x + 1) as f32 * c).min(x_hi));
             let (y0, y1) = if dx.abs() < 1e-9 {
@@ -82,15 +152,7 @@ impl Grid {
                 let (p, q) = (at(cx0 - pad), at(cx1 + pad));
                 (p.min(q), p.max(q))
             };
-            let lo = (x, cell_of(y0 - pad));
-            let hi = (x, cell_of(y1 + pad));
-            let start = self.entries.partition_point(|(k, _)| *k < lo);
-            for (k, i) in &self.entries[start..] {
-                if *k > hi {
-                    break;
-                }
-                f(*i);
-            }
+            self.column(x, cell_of(y0 - pad), cell_of(y1 + pad), &mut f);
         }
     }
 }

@@ -46,6 +46,10 @@ enum Command {
         /// for one per 4 square metres (default 100; 10 s unless --duration).
         #[arg(long)]
         copters: Option<usize>,
+        /// With SCENARIO `hall`: the hall's side in metres (the copters spread evenly over
+        /// it; at least 0.6 m per copter along a side).
+        #[arg(long)]
+        side: Option<f32>,
     },
     /// List the built-in scenarios.
     List,
@@ -179,6 +183,7 @@ fn main() -> ExitCode {
             json,
             threads,
             copters,
+            side,
         } => {
             let name = scenario.unwrap_or_else(|| builtin::DEFAULT_SCENARIO.to_string());
             let cli_error = |field: &str, message: &str| {
@@ -197,12 +202,31 @@ fn main() -> ExitCode {
                 if n == 0 || n > 1_000_000 {
                     return Err(cli_error("--copters", "must be between 1 and 1 000 000"));
                 }
-                let r = builtin::hall_scenario(n, duration.unwrap_or(10.0), seed.unwrap_or(1));
+                if let Some(sd) = side
+                    && !(sd.is_finite() && sd >= builtin::min_hall_side(n) && sd <= 10_000.0)
+                {
+                    return Err(cli_error(
+                        "--side",
+                        &format!(
+                            "must lie between {:.1} m (0.6 m per copter along a side) and 10 km",
+                            builtin::min_hall_side(n)
+                        ),
+                    ));
+                }
+                let r = builtin::hall_scenario_sized(
+                    n,
+                    side,
+                    duration.unwrap_or(10.0),
+                    seed.unwrap_or(1),
+                );
                 let text = toml::to_string(&r.scenario).unwrap_or_default();
                 (r, text)
             } else {
                 if copters.is_some() {
                     return Err(cli_error("--copters", "applies only to `finken run hall`"));
+                }
+                if side.is_some() {
+                    return Err(cli_error("--side", "applies only to `finken run hall`"));
                 }
                 let r = builtin::load(&name)?;
                 let text = builtin::SCENARIOS

@@ -167,6 +167,11 @@ pub struct SonarSpec {
     pub geometry: crate::sonar::GeometryModel,
     /// Gaussian range noise, m: 0.01 (datasheet, about 1 cm) or 0.05 (the paper's simulation).
     pub noise_m: f32,
+    /// For `ray` and `vrep_cone`: the longest range a ray looks, m (default the MaxBotix's
+    /// 7.65 m; V-REP's sensor and the gym-pybullet-drones comparison use 3 m). A miss reads
+    /// 7.65 m as the real sensor's no-echo value. The `beam` model's reach is the link
+    /// budget's.
+    pub max_range_m: f32,
 }
 
 impl Default for SonarSpec {
@@ -176,6 +181,7 @@ impl Default for SonarSpec {
             variant: crate::channel::Variant::Ez3,
             geometry: crate::sonar::GeometryModel::Beam,
             noise_m: 0.01,
+            max_range_m: crate::sonar::MAX_RANGE,
         }
     }
 }
@@ -661,6 +667,15 @@ impl Scenario {
                 let mut path = at("sonar");
                 path.push(key("noise_m"));
                 return err(&path, "must lie between 0 and 1 m");
+            }
+            let r = c.sonar.max_range_m;
+            if !(r.is_finite() && (0.2..=crate::sonar::MAX_RANGE).contains(&r)) {
+                let mut path = at("sonar");
+                path.push(key("max_range_m"));
+                return err(
+                    &path,
+                    "must lie between 0.2 and 7.65 m (the MaxBotix range)",
+                );
             }
             if let Err(e) = finken_core::flight_plan::FlightPlan::new(c.flight_plan) {
                 let mut path = at("flight_plan");

@@ -123,6 +123,8 @@ pub struct SenseContext<'a> {
     pub shapes: &'a [SharedShape],
     /// The largest bounding-sphere radius of any copter, m.
     pub max_radius: f32,
+    /// Every copter's half-height in its own frame (the largest |z| of its shape), m.
+    pub half_heights: &'a [f32],
     /// Keep each reading for the log.
     pub record_readings: bool,
 }
@@ -154,11 +156,29 @@ impl SenseContext<'_> {
                 }
                 let pose = &self.poses[j as usize];
                 let oc = pose.translation - origin;
-                let t = oc.dot(dir).clamp(0.0, max);
+                let along = oc.dot(dir);
+                let limit = best.map_or(max, |b| b.0);
+                if along - self.max_radius > limit {
+                    return; // beyond the nearest hit so far
+                }
+                let t = along.clamp(0.0, limit);
                 if (oc - dir * t).length_squared() > r2 {
                     return; // the ray passes outside the bounding sphere
                 }
-                let limit = best.map_or(max, |b| b.0);
+                // a copter is flat: a ray that misses the slab of its thickness misses it
+                let inv = pose.rotation.inverse();
+                let (o, d) = (inv * (origin - pose.translation), inv * dir);
+                let h = self.half_heights[j as usize];
+                if d.z.abs() < 1e-9 {
+                    if o.z.abs() > h {
+                        return;
+                    }
+                } else {
+                    let (t0, t1) = ((-h - o.z) / d.z, (h - o.z) / d.z);
+                    if t0.max(t1) < 0.0 || t0.min(t1) > limit {
+                        return;
+                    }
+                }
                 if let Some(hit) = self.shapes[j as usize].cast_ray_and_get_normal(
                     pose,
                     &Ray::new(origin, dir),
@@ -172,18 +192,43 @@ impl SenseContext<'_> {
         best
     }
 
-    /// The first static surface (walls, floor, ceiling, boxes, obstacles) a ray meets.
+    /// The first static surface (walls, floor, ceiling, boxes, obstacles) a ray meets: the
+    /// room's planes analytically (a ray from inside the room meets their inner faces),
+    /// boxes and obstacles through rapier's query pipeline.
     fn static_hit(&self, origin: Vector, dir: Vector, max: f32) -> Option<(f32, Vector, Surface)> {
-        let qp = self
-            .world
-            .query_pipeline_with_filter(QueryFilter::only_fixed());
-        let (h, hit) = qp.cast_ray_and_get_normal(&Ray::new(origin, dir), max, true)?;
-        let surface = self
-            .world
-            .colliders
-            .get(h)
-            .map_or(Surface::Floor, |co| Surface::from_user_data(co.user_data));
-        Some((hit.time_of_impact, hit.normal, surface))
+        let (o, d) = (origin.to_array(), dir.to_array());
+        let mut best: Option<(f32, Vector, Surface)> = None;
+        for pl in self.planes {
+            let dist = channel::plane_distance(pl, o);
+            let nd = pl.normal[0] * d[0] + pl.normal[1] * d[1] + pl.normal[2] * d[2];
+            let t = if dist <= 0.0 {
+                0.0 // the ray starts in the wall
+            } else if nd < 0.0 {
+                dist / -nd
+            } else {
+                continue;
+            };
+            if t <= max && best.is_none_or(|b| t < b.0) {
+                best = Some((t, vec3(pl.normal), pl.surface));
+            }
+        }
+        if !(self.arena.boxes.is_empty() && self.arena.obstacles.is_empty()) {
+            let limit = best.map_or(max, |b| b.0);
+            let qp = self
+                .world
+                .query_pipeline_with_filter(QueryFilter::only_fixed());
+            if let Some((h, hit)) = qp.cast_ray_and_get_normal(&Ray::new(origin, dir), limit, true)
+                && best.is_none_or(|b| hit.time_of_impact < b.0)
+            {
+                let surface = self
+                    .world
+                    .colliders
+                    .get(h)
+                    .map_or(Surface::Floor, |co| Surface::from_user_data(co.user_data));
+                best = Some((hit.time_of_impact, hit.normal, surface));
+            }
+        }
+        best
     }
 
     /// The first surface or other copter a ray meets: distance and normal.
@@ -209,11 +254,10 @@ impl SenseContext<'_> {
         up: Vector,
         model: GeometryModel,
         own: u32,
+        max_range: f32,
     ) -> Option<f32> {
         match model {
-            GeometryModel::Ray | GeometryModel::Beam => {
-                self.cast(origin, dir, sonar::MAX_RANGE, own)
-            }
+            GeometryModel::Ray | GeometryModel::Beam => self.cast(origin, dir, max_range, own),
             GeometryModel::VrepCone => {
                 let side = up.cross(dir);
                 let cos_max = sonar::VREP_MAX_NORMAL_ANGLE.cos();
@@ -221,8 +265,7 @@ impl SenseContext<'_> {
                     .iter()
                     .filter_map(|d| {
                         let ray_dir = dir * d[0] + side * d[1] + up * d[2];
-                        let (toi, normal) =
-                            self.first_hit(origin, ray_dir, sonar::MAX_RANGE, own)?;
+                        let (toi, normal) = self.first_hit(origin, ray_dir, max_range, own)?;
                         (normal.dot(-ray_dir) >= cos_max && toi >= 0.1).then_some(toi)
                     })
                     .min_by(f32::total_cmp)
@@ -450,7 +493,7 @@ impl SenseContext<'_> {
             let own = match geometry {
                 GeometryModel::Beam => self.own_echo(c, &receiver, up),
                 g => self
-                    .geometric_range(origin, dir, up, g, c.index)
+                    .geometric_range(origin, dir, up, g, c.index, c.spec.sonar.max_range_m)
                     .map(|r| Arrival {
                         delay_us: self.channel.flight_us(2.0 * r),
                         level_db: f32::INFINITY,

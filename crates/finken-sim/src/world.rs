@@ -14,7 +14,7 @@ use crate::channel::Emission;
 use crate::copter::{AirframeParams, GRAVITY, Motors};
 use crate::downwash::DownwashParams;
 use crate::fault::{Fault, FaultKind, SonarState};
-use crate::flight::{BodyState, CONTACT_MARGIN, RELEASE_MARGIN};
+use crate::flight::{BodyState, RELEASE_MARGIN};
 use crate::grid::Grid;
 use crate::imu::Imu;
 use crate::ir::IrSensor;
@@ -24,8 +24,11 @@ use crate::sensing::{LISTEN_US, OpenWindow, ReadingRecord, SenseContext, SonarCo
 use crate::sonar;
 use crate::telemetry::{Link, Message, SensorModel};
 
-/// Cell size of the spatial grids over copters and emissions, m.
+/// Cell size of the spatial grid over emissions, m (a ping reaches 15 m).
 const GRID_CELL: f32 = 4.0;
+/// Cell size of the spatial grid over copters, m: contact checks reach half a metre and
+/// sonar rays a few metres, so small cells keep each query to a few copters.
+const COPTER_CELL: f32 = 1.0;
 /// Thickness of the room's walls, floor and ceiling colliders, m.
 const WALL_THICKNESS: f32 = 0.5;
 /// Distance from the body centre down to the IR sensor and the landing gear, m. \[A\]
@@ -209,6 +212,7 @@ pub struct Simulation {
     fault_state: Vec<FaultState>,
     shapes: Vec<SharedShape>,
     radii: Vec<f32>,
+    half_heights: Vec<f32>,
     max_radius: f32,
     static_boxes: Vec<([f32; 3], [f32; 3])>,
 }
@@ -484,15 +488,20 @@ impl Simulation {
             };
             faults.len()
         ];
-        let radii: Vec<f32> = shapes
-            .iter()
-            .map(|sh| sh.compute_local_bounding_sphere().radius())
-            .collect();
+        let radii: Vec<f32> = shapes.iter().map(crate::flight::bounding_radius).collect();
         let max_radius = radii.iter().copied().fold(0.0, f32::max);
+        let half_heights: Vec<f32> = shapes
+            .iter()
+            .map(|sh| {
+                let a = sh.compute_local_aabb();
+                a.maxs.z.max(-a.mins.z)
+            })
+            .collect();
         let static_boxes = static_aabbs(&world, &resolved.arena);
         let mut sim = Simulation {
             shapes,
             radii,
+            half_heights,
             max_radius,
             static_boxes,
             link,
@@ -582,7 +591,7 @@ impl Simulation {
         for c in &mut self.copters {
             c.last_pose = c.state.pose;
         }
-        let copter_grid = Grid::build(GRID_CELL, centres.iter().copied());
+        let copter_grid = Grid::build(COPTER_CELL, centres.iter().copied());
         let ctx = SenseContext {
             world: &self.world,
             cones: &self.cones,
@@ -599,6 +608,7 @@ impl Simulation {
             poses: &poses,
             shapes: &self.shapes,
             max_radius: self.max_radius,
+            half_heights: &self.half_heights,
         };
         if self.threads <= 1 || self.copters.len() < 2 * self.threads {
             for c in &mut self.copters {
@@ -639,6 +649,11 @@ impl Simulation {
                 any_in_rapier = true;
                 continue;
             }
+            if c.crash.is_some() {
+                // the rotors stopped with the crash; rapier lets the wreck fall and, once it
+                // lies still, sleep
+                continue;
+            }
             let a = &c.airframe;
             c.motors.step(c.commands, a.motor_tau, dt);
             let battery = c.afflictions.battery_thrust_factor();
@@ -664,7 +679,7 @@ impl Simulation {
                 b.add_force(force, true);
                 b.add_torque(torque, true);
                 any_in_rapier = true;
-            } else if c.crash.is_none() {
+            } else {
                 crate::flight::integrate(st, force, torque, a.mass, a.inertia(), gravity, dt);
             }
         }
@@ -942,16 +957,26 @@ impl Simulation {
 
     /// Decides which copters rapier simulates next step: parked and crashed ones (not those
     /// taken out for a non-finite state), and any whose bounding sphere comes within
-    /// [`CONTACT_MARGIN`] of a room plane, a box, an obstacle or another copter (plus
-    /// [`RELEASE_MARGIN`] to leave). A copter entering rapier takes its state along.
+    /// [`crate::flight::contact_margin`] of a room plane, a box, an obstacle or another
+    /// copter's (plus [`RELEASE_MARGIN`] to leave). A copter entering rapier takes its state
+    /// along.
     fn hand_over(&mut self) {
         let centres: Vec<[f32; 3]> = self
             .copters
             .iter()
             .map(|c| c.state.pose.translation.to_array())
             .collect();
-        let grid = Grid::build(GRID_CELL, centres.iter().copied());
-        let reach = 2.0 * self.max_radius + CONTACT_MARGIN + RELEASE_MARGIN;
+        let grid = Grid::build(COPTER_CELL, centres.iter().copied());
+        let speeds: Vec<f32> = self
+            .copters
+            .iter()
+            .map(|c| c.state.linvel.length())
+            .collect();
+        let fastest = speeds.iter().copied().fold(0.0, f32::max);
+        let dt = self.dt;
+        let reach = 2.0 * self.max_radius
+            + crate::flight::contact_margin(2.0 * fastest, dt)
+            + RELEASE_MARGIN;
         let wanted: Vec<bool> = (0..self.copters.len())
             .map(|i| {
                 let c = &self.copters[i];
@@ -961,13 +986,9 @@ impl Simulation {
                 if c.crash.is_some() || c.spec.mode == Mode::Parked {
                     return true;
                 }
-                let margin = if c.in_rapier {
-                    CONTACT_MARGIN + RELEASE_MARGIN
-                } else {
-                    CONTACT_MARGIN
-                };
+                let hysteresis = if c.in_rapier { RELEASE_MARGIN } else { 0.0 };
                 let p = centres[i];
-                let r = self.radii[i] + margin;
+                let r = self.radii[i] + crate::flight::contact_margin(speeds[i], dt) + hysteresis;
                 if self
                     .planes
                     .iter()
@@ -984,12 +1005,16 @@ impl Simulation {
                 }
                 let mut near = false;
                 grid.for_each_near(p, reach, |j| {
-                    if j as usize == i || near {
+                    let j = j as usize;
+                    if j == i || near {
                         return;
                     }
-                    let q = centres[j as usize];
+                    let q = centres[j];
                     let d2 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>();
-                    let lim = r + self.radii[j as usize];
+                    let lim = self.radii[i]
+                        + self.radii[j]
+                        + crate::flight::contact_margin(speeds[i] + speeds[j], dt)
+                        + hysteresis;
                     near = d2 < lim * lim;
                 });
                 near
@@ -1017,7 +1042,13 @@ impl Simulation {
 
     /// Records a crash of copter `i` and its event.
     fn mark_crashed(&mut self, i: usize, crash: Crash) {
-        self.copters[i].crash = Some(crash);
+        let c = &mut self.copters[i];
+        c.crash = Some(crash);
+        // the rotors stop: no thrust from now on (rapier keeps applied forces until reset)
+        c.motors.thrust = [0.0; 4];
+        let b = &mut self.world.bodies[c.body];
+        b.reset_forces(false);
+        b.reset_torques(false);
         self.events.push(Event {
             step: self.step,
             copter: i as u32,

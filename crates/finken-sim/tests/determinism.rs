@@ -25,9 +25,9 @@ fn hash_of(name: &str, seconds: f64, threads: usize) -> String {
 fn golden_hashes() {
     // (scenario, seconds, hash)
     let golden = [
-        ("sim-2", 5.0, "bfc8012899612c16"),
-        ("lab-boxes", 5.0, "cd35b0efe9fbfa9b"),
-        ("lab-takeoff", 20.0, "6e1a660af20cb04f"),
+        ("sim-2", 5.0, "e97427754056269f"),
+        ("lab-boxes", 5.0, "8fb5b46ed11e2d2f"),
+        ("lab-takeoff", 20.0, "ac1354c0b5b849d2"),
     ];
     let mut wrong = Vec::new();
     for (name, secs, want) in golden {

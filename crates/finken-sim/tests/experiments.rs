@@ -30,7 +30,18 @@ fn outcomes(
     n: u64,
     seconds: f64,
 ) -> (usize, usize, usize, f64) {
+    let o = outcomes_worst(make, n, seconds);
+    (o.0, o.1, o.2, o.3)
+}
+
+/// As [`outcomes`], and the corrupted fraction of the worst run.
+fn outcomes_worst(
+    make: impl Fn() -> Resolved + Sync,
+    n: u64,
+    seconds: f64,
+) -> (usize, usize, usize, f64, f64) {
     let (mut crashed, mut walls, mut collisions, mut corrupted) = (0, 0, 0, 0.0);
+    let mut worst = 0.0f64;
     // the runs are independent: two threads, results taken in seed order
     let make = &make;
     let summaries: Vec<Summary> = std::thread::scope(|scope| {
@@ -63,9 +74,11 @@ fn outcomes(
             .iter()
             .flat_map(|c| &c.sonars)
             .fold((0, 0), |(b, a), x| (b + x.corrupted, a + x.readings));
-        corrupted += bad as f64 / all.max(1) as f64 / n as f64;
+        let fraction = bad as f64 / all.max(1) as f64;
+        corrupted += fraction / n as f64;
+        worst = worst.max(fraction);
     }
-    (crashed, walls, collisions, corrupted)
+    (crashed, walls, collisions, corrupted, worst)
 }
 
 fn builtin(name: &str) -> impl Fn() -> Resolved + '_ {
@@ -112,10 +125,10 @@ fn real_experiment_2_crosstalk_crashes_copters_into_walls() {
     // paper: two autonomous copters are very unstable and mostly crash into the walls, not
     // into each other. finken, 32 seeds of 240 s: with the channel on, crashes (into walls)
     // are clearly more frequent than with the channel off, where the behaviour alone
-    // sometimes fails too (measured: on 23 of 32, all into walls; off 13 of 32, 12 into
+    // sometimes fails too (measured: on 23 of 32, 21 into walls; off 14 of 32, 12 into
     // walls; with 8 seeds the difference drowns in the noise: on 5, off 4).
     let n = 32;
-    let (on, on_walls, _, on_corrupted) = outcomes(builtin("real-2"), n, 240.0);
+    let (on, on_walls, _, on_corrupted, on_worst) = outcomes_worst(builtin("real-2"), n, 240.0);
     let (off, off_walls, _, off_corrupted) = outcomes(channel_off("real-2"), n, 240.0);
     assert_eq!(off_corrupted, 0.0);
     assert!(on_corrupted > 0.0);
@@ -128,13 +141,21 @@ fn real_experiment_2_crosstalk_crashes_copters_into_walls() {
     // finken: jitter lowers each sonar's rate (mean period 300 ms instead of 200 ms) and the
     // gate holds values, both adding delay to Wall-Avoid's lead-lag, which was tuned for the
     // firmware's 5 Hz; the mitigated copters crash at least as often as with no crosstalk at
-    // all (measured: 29 of 32, 21 into walls, 8 into each other). Recorded, see
+    // all (measured: 30 of 32, 22 into walls, the rest into each other). Recorded, see
     // docs/paper-vs-finken.md.
-    let (mit, _, _, mit_corrupted) = outcomes(builtin("real-2-mitigated"), n, 240.0);
+    let (mit, _, _, mit_corrupted, mit_worst) =
+        outcomes_worst(builtin("real-2-mitigated"), n, 240.0);
     assert!(mit >= off, "mitigated {mit}, channel off {off}");
+    // Jitter does not lower the mean corruption (finken: 2.5 % of readings against 2.2 %
+    // with the fixed schedule) but spreads it: no run locks in phase. The fixed schedule's
+    // worst run loses 17 % of its readings, the jittered worst 7.5 %.
     assert!(
-        mit_corrupted < on_corrupted,
-        "jitter spreads crosstalk: {mit_corrupted} vs {on_corrupted}"
+        mit_worst < 0.6 * on_worst,
+        "worst runs: jittered {mit_worst:.3}, fixed {on_worst:.3}"
+    );
+    assert!(
+        (mit_corrupted - on_corrupted).abs() < 0.5 * on_corrupted,
+        "mean corruption: jittered {mit_corrupted:.4}, fixed {on_corrupted:.4}"
     );
 }
 
@@ -180,7 +201,8 @@ fn every_builtin_scenario_runs() {
     for name in builtin::scenario_names() {
         let s = summary(builtin::load(name).unwrap(), 1, 2.0);
         assert_eq!(s.scenario, name);
-        assert_eq!(s.steps, 800, "{name}");
+        let hz = builtin::load(name).unwrap().scenario.physics_hz;
+        assert_eq!(s.steps, (2.0 * hz).round() as u64, "{name}");
         assert!(!s.copters.is_empty());
     }
 }
