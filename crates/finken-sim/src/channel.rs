@@ -209,8 +209,30 @@ impl ChannelParams {
         self.solve_max_path()
     }
 
+    /// How far paths can reach: [`ChannelParams::max_path`], and the shorter reach of a
+    /// path that leaves or enters a piston from behind (its directivity at the -40 dB floor):
+    /// computed once per window by the caller.
+    pub fn reach(&self) -> Reach {
+        let floor = if *self == ChannelParams::default() {
+            static F: std::sync::OnceLock<f32> = std::sync::OnceLock::new();
+            *F.get_or_init(|| ChannelParams::default().solve_path(DIRECTIVITY_FLOOR_DB))
+        } else {
+            self.solve_path(DIRECTIVITY_FLOOR_DB)
+        };
+        Reach {
+            max: self.max_path(),
+            behind: floor,
+        }
+    }
+
     fn solve_max_path(&self) -> f32 {
-        let budget = self.source_level_db - self.threshold_db;
+        self.solve_path(0.0)
+    }
+
+    /// The path length at which the source level plus `gain_db` minus the transmission loss
+    /// meets the threshold.
+    fn solve_path(&self, gain_db: f32) -> f32 {
+        let budget = self.source_level_db - self.threshold_db + gain_db;
         // solve 20 log10 r + a r = budget by bisection (monotonic)
         let (mut lo, mut hi) = (0.01f32, 1000.0f32);
         for _ in 0..60 {
@@ -223,6 +245,16 @@ impl ChannelParams {
         }
         lo
     }
+}
+
+/// How far foreign paths reach, from [`ChannelParams::reach`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reach {
+    /// The longest detectable path, m.
+    pub max: f32,
+    /// The longest detectable path that leaves the emitter's piston or meets the receiver's
+    /// from behind, m: its directivity is then at the floor.
+    pub behind: f32,
 }
 
 /// Where a reading came from.
@@ -427,13 +459,19 @@ impl ChannelParams {
         e: &Emission,
         pos: [f32; 3],
         axis: [f32; 3],
-        max_path: f32,
+        reach: Reach,
     ) -> Option<(f64, f32)> {
         let v = sub(pos, r.pos);
-        let d = norm(v);
-        if d > max_path {
+        let d2 = dot(v, v);
+        if d2 > reach.max * reach.max {
             return None;
         }
+        // cheapest first: a path that meets either piston from behind has the -40 dB floor
+        // there and at most 0 dB at the other, so it is heard only within `reach.behind`
+        if (dot(r.axis, v) <= 0.0 || dot(axis, v) >= 0.0) && d2 > reach.behind * reach.behind {
+            return None;
+        }
+        let d = d2.sqrt();
         let delay = e.t_us + self.flight_us(d) - r.t_us;
         if !in_window(delay) {
             return None;
@@ -455,17 +493,43 @@ impl ChannelParams {
         Some((delay, level))
     }
 
+    /// Whether the direct path of `e` to `r` and its images in the floor (z = 0) and the
+    /// ceiling (at `ceiling_z`, if any) are all certainly unheard, from horizontal geometry
+    /// alone: each is at least the horizontal distance long, and if either piston faces away
+    /// horizontally by more than its tilt can make up, all three meet it from behind (the
+    /// -40 dB floor) and must be shorter than `reach.behind`. A quick test before the paths.
+    pub fn vertical_paths_silent(
+        &self,
+        r: &Receiver,
+        e: &Emission,
+        reach: Reach,
+        ceiling_z: Option<f32>,
+    ) -> bool {
+        let (vx, vy) = (e.pos[0] - r.pos[0], e.pos[1] - r.pos[1]);
+        if vx * vx + vy * vy <= reach.behind * reach.behind {
+            return false;
+        }
+        let (ez, rz) = (e.pos[2], r.pos[2]);
+        let mut w = (ez - rz).abs().max(ez + rz);
+        if let Some(h) = ceiling_z {
+            w = w.max((2.0 * h - ez - rz).abs());
+        }
+        let h_r = r.axis[0] * vx + r.axis[1] * vy;
+        let h_e = e.axis[0] * vx + e.axis[1] * vy;
+        h_r + r.axis[2].abs() * w <= 0.0 || h_e - e.axis[2].abs() * w >= 0.0
+    }
+
     /// A foreign emission heard directly, if it arrives inside the window and above the
-    /// threshold. `clear` tells whether the line of sight is free; `max_path` is
-    /// [`ChannelParams::max_path`], computed once by the caller.
+    /// threshold. `clear` tells whether the line of sight is free; `reach` is
+    /// [`ChannelParams::reach`], computed once by the caller.
     pub fn direct(
         &self,
         r: &Receiver,
         e: &Emission,
-        max_path: f32,
+        reach: Reach,
         clear: &dyn Fn([f32; 3], [f32; 3]) -> bool,
     ) -> Option<Arrival> {
-        let (delay, level) = self.foreign_path(r, e, e.pos, e.axis, max_path)?;
+        let (delay, level) = self.foreign_path(r, e, e.pos, e.axis, reach)?;
         (level >= self.threshold_db && clear(r.pos, e.pos)).then_some(Arrival {
             delay_us: delay,
             level_db: level,
@@ -483,7 +547,7 @@ impl ChannelParams {
         r: &Receiver,
         e: &Emission,
         plane: &Plane,
-        max_path: f32,
+        reach: Reach,
     ) -> Option<Arrival> {
         // both must be in front of the plane, and the image path, at least the sum of their
         // distances from it, within reach
@@ -491,12 +555,12 @@ impl ChannelParams {
             dot(plane.normal, e.pos) - plane.offset,
             dot(plane.normal, r.pos) - plane.offset,
         );
-        if de <= 0.0 || dr <= 0.0 || de + dr > max_path {
+        if de <= 0.0 || dr <= 0.0 || de + dr > reach.max {
             return None;
         }
         let img = reflect_point(e.pos, plane);
         let img_axis = reflect_dir(e.axis, plane);
-        let (delay, level) = self.foreign_path(r, e, img, img_axis, max_path)?;
+        let (delay, level) = self.foreign_path(r, e, img, img_axis, reach)?;
         let level = level - self.material_loss(plane.material);
         (level >= self.threshold_db).then_some(Arrival {
             delay_us: delay,
@@ -581,5 +645,11 @@ mod tests {
             c.solve_max_path()
         );
         assert_eq!(c.max_path(), DEFAULT_MAX_PATH);
+        // from behind: 20 log10 r + 1.39 r = 45 - 40 dB: r = 1.42 m (3.05 + 1.97)
+        let behind = c.reach().behind;
+        assert!(
+            (c.tl(behind) - 5.0).abs() < 0.01 && (behind - 1.42).abs() < 0.01,
+            "{behind}"
+        );
     }
 }

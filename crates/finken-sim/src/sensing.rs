@@ -372,9 +372,10 @@ impl SenseContext<'_> {
         let ch = self.channel;
         let mut best = w.own;
         if ch.enabled {
-            let max_path = ch.max_path();
+            let reach = ch.reach();
+            let ceiling_z = self.arena.ceiling.then_some(self.arena.size[2]);
             self.emission_grid
-                .for_each_near(w.receiver.pos, max_path, |i| {
+                .for_each_near(w.receiver.pos, reach.max, |i| {
                     let e = &self.emissions[i as usize];
                     if e.copter == w.receiver.copter && e.sonar == w.receiver.sonar {
                         return;
@@ -385,12 +386,17 @@ impl SenseContext<'_> {
                     let target = Some(e.copter);
                     let clear =
                         |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.index, target);
-                    if let Some(a) = ch.direct(&w.receiver, e, max_path, &clear) {
+                    let silent = ch.vertical_paths_silent(&w.receiver, e, reach, ceiling_z);
+                    if !silent && let Some(a) = ch.direct(&w.receiver, e, reach, &clear) {
                         best = Arrival::earliest(best, a);
                     }
                     if ch.reflections {
                         for plane in self.planes {
-                            if let Some(a) = ch.reflected(&w.receiver, e, plane, max_path) {
+                            if silent && matches!(plane.surface, Surface::Floor | Surface::Ceiling)
+                            {
+                                continue;
+                            }
+                            if let Some(a) = ch.reflected(&w.receiver, e, plane, reach) {
                                 best = Arrival::earliest(best, a);
                             }
                         }

@@ -215,6 +215,7 @@ pub struct Simulation {
     half_heights: Vec<f32>,
     max_radius: f32,
     static_boxes: Vec<([f32; 3], [f32; 3])>,
+    copter_grid: Grid,
 }
 
 /// Where a fault stands in the run.
@@ -504,6 +505,7 @@ impl Simulation {
             half_heights,
             max_radius,
             static_boxes,
+            copter_grid: Grid::default(),
             link,
             faults,
             fault_state,
@@ -591,7 +593,9 @@ impl Simulation {
         for c in &mut self.copters {
             c.last_pose = c.state.pose;
         }
-        let copter_grid = Grid::build(COPTER_CELL, centres.iter().copied());
+        // the grid over the copters that the last hand-over built: the positions have not
+        // changed since
+        let copter_grid = std::mem::take(&mut self.copter_grid);
         let ctx = SenseContext {
             world: &self.world,
             cones: &self.cones,
@@ -640,13 +644,12 @@ impl Simulation {
         let dt = self.dt;
         let downwash = self.downwash_forces(&copter_grid, &centres);
         let gravity = self.world.gravity;
-        let mut any_in_rapier = false;
+        let any_in_rapier = self.copters.iter().any(|c| c.in_rapier);
         for (c, extra_down) in self.copters.iter_mut().zip(downwash) {
             if c.spec.mode == Mode::Parked {
                 c.yaw += c.turn_rate * dt;
                 self.world.bodies[c.body]
                     .set_next_kinematic_rotation(Rotation::from_rotation_z(c.yaw));
-                any_in_rapier = true;
                 continue;
             }
             if c.crash.is_some() {
@@ -678,7 +681,6 @@ impl Simulation {
                 b.reset_torques(false);
                 b.add_force(force, true);
                 b.add_torque(torque, true);
-                any_in_rapier = true;
             } else {
                 crate::flight::integrate(st, force, torque, a.mass, a.inertia(), gravity, dt);
             }
@@ -966,7 +968,8 @@ impl Simulation {
             .iter()
             .map(|c| c.state.pose.translation.to_array())
             .collect();
-        let grid = Grid::build(COPTER_CELL, centres.iter().copied());
+        self.copter_grid = Grid::build(COPTER_CELL, centres.iter().copied());
+        let grid = &self.copter_grid;
         let speeds: Vec<f32> = self
             .copters
             .iter()

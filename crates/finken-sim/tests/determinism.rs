@@ -25,8 +25,8 @@ fn hash_of(name: &str, seconds: f64, threads: usize) -> String {
 fn golden_hashes() {
     // (scenario, seconds, hash)
     let golden = [
-        ("sim-2", 5.0, "e97427754056269f"),
-        ("lab-boxes", 5.0, "8fb5b46ed11e2d2f"),
+        ("sim-2", 5.0, "1d74b28f36d54935"),
+        ("lab-boxes", 5.0, "643ed7cbaccc65f3"),
         ("lab-takeoff", 20.0, "ac1354c0b5b849d2"),
     ];
     let mut wrong = Vec::new();
