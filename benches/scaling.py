@@ -57,17 +57,26 @@ def cost(bin_: str, sizes: list[int], threads: list[int]) -> list[dict]:
 
 
 def stability(bin_: str, swarms: list[int], seeds: int, secs: float, max_side: float) -> list[dict]:
+    from concurrent.futures import ThreadPoolExecutor
+
     rows = []
     for n in swarms:
         side = math.ceil(0.6 * math.ceil(math.sqrt(n)) * 2) / 2
+        jobs = []
         while side <= max_side:
-            for seed in range(1, seeds + 1):
-                s, _ = run(bin_, ["hall", "--copters", str(n), "--side", str(side), "--duration", str(secs),
-                                  "--seed", str(seed)])
-                crashed = sum(c["crashed"] for c in s["copters"])
-                rows.append({"copters": n, "side_m": side, "seed": seed, "crashed": crashed})
+            jobs += [(side, seed) for seed in range(1, seeds + 1)]
             side += 1.0
-        print(f"{n} copters: done", flush=True)
+
+        def one(job):
+            side, seed = job
+            s, _ = run(bin_, ["hall", "--copters", str(n), "--side", str(side), "--duration", str(secs),
+                              "--seed", str(seed)])
+            return {"copters": n, "side_m": side, "seed": seed, "crashed": sum(c["crashed"] for c in s["copters"])}
+
+        # independent runs, two at a time (the machine's two cores)
+        with ThreadPoolExecutor(2) as ex:
+            rows += list(ex.map(one, jobs))
+        print(f"{n} copters: smallest stable side {smallest_stable(rows, n)} m", flush=True)
     return rows
 
 
@@ -124,7 +133,7 @@ def main() -> None:
     sizes = [1, 10, 100] if a.quick else [1, 10, 100, 1000, 10_000]
     costs = cost(a.bin, sizes, [1, 2])
     stab = stability(a.bin, [2, 4] if a.quick else [2, 4, 8, 16], 2 if a.quick else 3,
-                     30.0 if a.quick else 120.0, 6.0 if a.quick else 12.0)
+                     30.0 if a.quick else 60.0, 6.0 if a.quick else 16.0)
     for name, rows in (("cost.csv", costs), ("stability.csv", stab)):
         with open(out / name, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -3,8 +3,10 @@
 //! attitude loop, the firmware's sonar schedule with beams and the channel on, IR, IMU,
 //! Wall-Avoid) in the hall at one copter per 4 square metres.
 //!
-//! `cargo bench -p finken-sim --bench sensors` (`-- 100 1000` for other sizes). Timings are
-//! wall clock on this machine; compare ratios from one run.
+//! `cargo bench -p finken-sim --bench sensors` (`-- 100 1000` for other sizes, `threads=2`
+//! for the sensing stage on two threads). Timings are wall clock on this machine; compare
+//! ratios from one run. "in rapier" counts the copters rapier simulates (near a contact);
+//! the others fly free (finken's integrator, counted in "forces").
 
 use std::time::Instant;
 
@@ -12,10 +14,12 @@ use finken_sim::Simulation;
 use finken_sim::builtin::hall_scenario;
 
 fn main() {
-    let sizes: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let threads: usize = args
+        .iter()
+        .find_map(|a| a.strip_prefix("threads=")?.parse().ok())
+        .unwrap_or(1);
     let sizes = if sizes.is_empty() {
         vec![100, 1000, 10_000]
     } else {
@@ -31,13 +35,15 @@ fn main() {
         "physics",
         "forces",
         "other",
-        "sensing us/copter/sim-s"
+        "sensing us/copter/sim-s",
     );
+    println!("(threads: {threads})");
     for n in sizes {
         let mut sim = match Simulation::new(hall_scenario(n, 1.0e6, 1)) {
             Ok(s) => s,
             Err(e) => panic!("{e}"),
         };
+        sim.set_threads(threads);
         // warm up one simulated second (the channel's emission log fills)
         for _ in 0..400 {
             sim.step();
@@ -71,5 +77,6 @@ fn main() {
             100.0 * bk / total,
             se / secs / n as f64 * 1e6,
         );
+        println!("        in rapier at the end: {}", sim.copters_in_rapier());
     }
 }

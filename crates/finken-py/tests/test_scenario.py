@@ -88,3 +88,26 @@ def test_progress_is_reported_and_can_stop_a_run():
         finken.run("sim-1", duration=600.0, progress=boom)
     with pytest.raises(TypeError):
         finken.run("sim-1", duration=1.0, progress=3)
+
+
+def test_the_fuzz_corpus_gives_python_only_scenario_errors():
+    import pathlib
+
+    from finken import _finken
+
+    corpus = pathlib.Path(__file__).resolve().parents[3] / "fuzz" / "corpus" / "scenario"
+    files = sorted(corpus.iterdir())
+    assert len(files) > 100
+    accepted = refused = 0
+    for f in files:
+        try:
+            text = f.read_bytes().decode("utf-8")
+        except UnicodeDecodeError:
+            continue
+        try:
+            _finken.check_text(text, "fuzz.toml")
+            accepted += 1
+        except finken.ScenarioError as e:
+            assert e.file == "fuzz.toml" and e.line >= 1, f.name
+            refused += 1
+    assert accepted > 10 and refused > 100

@@ -26,6 +26,10 @@ use crate::telemetry::{Link, Message, SensorModel};
 
 /// Cell size of the spatial grid over emissions, m (a ping reaches 15 m).
 const GRID_CELL: f32 = 4.0;
+/// Below this many copters per thread the sensing stage runs on one thread: starting the
+/// threads each step costs more than it saves (measured: 10 and 100 copters ran slower on
+/// two threads than on one). Results are the same either way.
+const MIN_COPTERS_PER_THREAD: usize = 128;
 /// Cell size of the spatial grid over copters, m: contact checks reach half a metre and
 /// sonar rays a few metres, so small cells keep each query to a few copters.
 const COPTER_CELL: f32 = 1.0;
@@ -216,6 +220,7 @@ pub struct Simulation {
     max_radius: f32,
     static_boxes: Vec<([f32; 3], [f32; 3])>,
     copter_grid: Grid,
+    per_thread: usize,
 }
 
 /// Where a fault stands in the run.
@@ -506,6 +511,7 @@ impl Simulation {
             max_radius,
             static_boxes,
             copter_grid: Grid::default(),
+            per_thread: MIN_COPTERS_PER_THREAD,
             link,
             faults,
             fault_state,
@@ -569,6 +575,13 @@ impl Simulation {
         (s.linvel, s.angvel)
     }
 
+    /// Sets how many copters each thread must have at least before the sensing stage is
+    /// split over threads (default 128); for tests of the parallel path and benchmarks.
+    /// Results do not depend on it.
+    pub fn set_parallel_threshold(&mut self, copters_per_thread: usize) {
+        self.per_thread = copters_per_thread.max(1);
+    }
+
     /// Sets how many threads the sensing and flight-software stage uses (1 = this thread).
     /// Results are bit-identical for every count: each copter's work reads the world and
     /// writes only that copter.
@@ -614,7 +627,7 @@ impl Simulation {
             max_radius: self.max_radius,
             half_heights: &self.half_heights,
         };
-        if self.threads <= 1 || self.copters.len() < 2 * self.threads {
+        if self.threads <= 1 || self.copters.len() < self.per_thread * self.threads {
             for c in &mut self.copters {
                 ctx.sense_and_control(c);
             }

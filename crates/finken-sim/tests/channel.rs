@@ -297,6 +297,7 @@ fn readings_are_identical_at_any_thread_count_and_with_far_copters() {
         let mut sim = Simulation::new(scenario(text)).unwrap();
         sim.set_record_readings(true);
         sim.set_threads(threads);
+        sim.set_parallel_threshold(2);
         for _ in 0..4000 {
             sim.step();
         }

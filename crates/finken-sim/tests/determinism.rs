@@ -60,6 +60,7 @@ fn thread_counts_agree() {
     let run = |threads: usize| {
         let mut sim = Simulation::new(scenario(&text)).unwrap();
         sim.set_threads(threads);
+        sim.set_parallel_threshold(2);
         for _ in 0..1600 {
             sim.step();
         }
