@@ -7,8 +7,8 @@
    per 4 m^2) for N = 1 ... 10,000, at 1 and 2 threads: real-time factor, copter-steps per
    second, wall time, peak resident memory and memory per copter (against the one-copter run).
 2. Stability: N copters in the swarm behaviour (Wall-Avoid with the channel on) in square
-   halls of growing side, several seeds each; the smallest side from which on no copter
-   crashes within the set time (the paper: a larger swarm needs a larger arena).
+   halls of growing side, several seeds each; the smallest side at which no copter crashes
+   within the set time (the paper: a larger swarm needs a larger arena).
 
 Writes cost.csv, stability.csv and scaling.png into --out, and prints both tables.
 """
@@ -76,19 +76,16 @@ def stability(bin_: str, swarms: list[int], seeds: int, secs: float, max_side: f
         # independent runs, two at a time (the machine's two cores)
         with ThreadPoolExecutor(2) as ex:
             rows += list(ex.map(one, jobs))
-        print(f"{n} copters: smallest stable side {smallest_stable(rows, n)} m", flush=True)
+        print(f"{n} copters: smallest side without a crash {smallest_stable(rows, n)} m", flush=True)
     return rows
 
 
 def smallest_stable(rows: list[dict], n: int) -> float | None:
-    """The smallest side from which on (every larger side tried too) no seed crashed."""
-    sides = sorted({r["side_m"] for r in rows if r["copters"] == n})
-    best = None
-    for side in reversed(sides):
-        if any(r["crashed"] for r in rows if r["copters"] == n and r["side_m"] == side):
-            break
-        best = side
-    return best
+    """The smallest side at which no copter crashed in any seed (None: none of those tried)."""
+    for side in sorted({r["side_m"] for r in rows if r["copters"] == n}):
+        if not any(r["crashed"] for r in rows if r["copters"] == n and r["side_m"] == side):
+            return side
+    return None
 
 
 def plot(costs: list[dict], stab: list[dict], out: Path) -> Path:
@@ -111,7 +108,9 @@ def plot(costs: list[dict], stab: list[dict], out: Path) -> Path:
         rs = sorted({r["side_m"] for r in stab if r["copters"] == n})
         frac = [sum(r["crashed"] for r in stab if r["copters"] == n and r["side_m"] == s)
                 / (n * len([r for r in stab if r["copters"] == n and r["side_m"] == s])) for s in rs]
-        b.plot(rs, frac, "o-", label=f"{n} copters (stable from {smallest_stable(stab, n)} m)")
+        first = smallest_stable(stab, n)
+        label = f"no crash at {first} m" if first is not None else f"crashes up to {rs[-1]} m"
+        b.plot(rs, frac, "o-", label=f"{n} copters ({label})")
     b.set_xlabel("hall side (m)")
     b.set_ylabel("fraction of copters crashed")
     b.set_title("swarm stability against arena size")
@@ -140,7 +139,7 @@ def main() -> None:
             w.writeheader()
             w.writerows(rows)
     for n in sorted({r["copters"] for r in stab}):
-        print(f"{n} copters: no crash from a {smallest_stable(stab, n)} m hall on")
+        print(f"{n} copters: smallest hall side without a crash: {smallest_stable(stab, n)} m")
     print(plot(costs, stab, out))
 
 
