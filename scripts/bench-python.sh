@@ -3,12 +3,7 @@
 # the extension in release into the test venv (.venv, made by scripts/python-tests.sh if
 # missing), then times simulation experiment 2 both ways.
 set -euo pipefail
-root=$(cd "$(dirname "$0")/.." && pwd)
-cd "$root"
-target=${CARGO_TARGET_DIR:-$root/target}
-venv=${VENV:-$root/.venv}
-[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/python" -m pip install -q --disable-pip-version-check -r crates/finken-py/requirements-dev.txt
+source "$(dirname "$0")/venv.sh"
 cargo build -q --release -p finken-sim --bin finken
 VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" CARGO_TARGET_DIR="$target" \
     "$venv/bin/maturin" develop -q --release -m crates/finken-py/Cargo.toml

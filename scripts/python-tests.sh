@@ -2,12 +2,7 @@
 # Builds the Python package into a venv of its own (.venv) and runs pytest against it and
 # against the `finken` program.
 set -euo pipefail
-root=$(cd "$(dirname "$0")/.." && pwd)
-cd "$root"
-target=${CARGO_TARGET_DIR:-$root/target}
-venv=${VENV:-$root/.venv}
-[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/python" -m pip install -q --disable-pip-version-check -r crates/finken-py/requirements-dev.txt
+source "$(dirname "$0")/venv.sh"
 # maturin develop installs the extension into the venv. The dev profile (opt-level 1,
 # dependencies at 2) shares its build with `cargo test`, so CI compiles rapier once.
 VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" CARGO_TARGET_DIR="$target" \
