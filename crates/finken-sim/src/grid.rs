@@ -112,15 +112,33 @@ impl Grid {
     }
 
     /// Calls `f` with every item in the cells that a disc of `radius` around `p` touches (a
-    /// superset of the items within `radius`), cell by cell in key order.
+    /// superset of the items within `radius`; column by column, only the cells the disc
+    /// reaches), cell by cell in key order.
     pub fn for_each_near(&self, p: [f32; 3], radius: f32, mut f: impl FnMut(u32)) {
         if self.entries.is_empty() {
             return;
         }
-        let (cx, cy) = Self::key_of(self.cell, p);
-        let r = (radius / self.cell).ceil() as i32;
-        for x in cx.saturating_sub(r)..=cx.saturating_add(r) {
-            self.column(x, cy.saturating_sub(r), cy.saturating_add(r), &mut f);
+        let c = self.cell;
+        let cell_of = |v: f32| (v / c).floor().clamp(-1.0e9, 1.0e9) as i32;
+        let radius = if radius.is_finite() {
+            radius.max(0.0)
+        } else {
+            1.0e9
+        };
+        let (x_lo, x_hi) = (cell_of(p[0] - radius), cell_of(p[0] + radius));
+        for x in x_lo..=x_hi {
+            // the disc's extent in y over this column: its half-chord at the column's edge
+            // nearest the centre
+            let (cx0, cx1) = (x as f32 * c, (x + 1) as f32 * c);
+            let dx = if p[0] < cx0 {
+                cx0 - p[0]
+            } else if p[0] > cx1 {
+                p[0] - cx1
+            } else {
+                0.0
+            };
+            let half = (radius * radius - dx * dx).max(0.0).sqrt();
+            self.column(x, cell_of(p[1] - half), cell_of(p[1] + half), &mut f);
         }
     }
 
@@ -229,6 +247,39 @@ mod tests {
                 }
             }
             assert!(seen.len() < pts.len() / 2);
+        }
+    }
+}
+
+#[cfg(test)]
+mod disc_tests {
+    use super::*;
+
+    #[test]
+    fn every_point_within_the_radius_is_visited_anywhere() {
+        let mut state = 12345u64;
+        let mut rnd = || {
+            state = finken_core::rng::splitmix64(state);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let pts: Vec<[f32; 3]> = (0..2000)
+            .map(|_| [rnd() * 60.0, rnd() * 60.0, rnd()])
+            .collect();
+        for cell in [1.0f32, 4.0] {
+            let g = Grid::build(cell, pts.iter().copied());
+            for _ in 0..300 {
+                let q = [rnd() * 70.0 - 5.0, rnd() * 70.0 - 5.0, 0.0];
+                let r = rnd() * 16.0;
+                let mut seen = vec![false; pts.len()];
+                g.for_each_near(q, r, |i| seen[i as usize] = true);
+                for (i, p) in pts.iter().enumerate() {
+                    let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+                    assert!(
+                        d > r || seen[i],
+                        "cell {cell}: missed {p:?} at {d} <= {r} from {q:?}"
+                    );
+                }
+            }
         }
     }
 }
