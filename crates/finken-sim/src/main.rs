@@ -219,7 +219,13 @@ fn main() -> ExitCode {
                     duration.unwrap_or(10.0),
                     seed.unwrap_or(1),
                 );
-                let text = toml::to_string(&r.scenario).unwrap_or_default();
+                // the scenario's TOML goes only into a log (serialising 10,000 copters takes
+                // seconds with the toml crate)
+                let text = if out.is_some() {
+                    toml::to_string(&r.scenario).unwrap_or_default()
+                } else {
+                    String::new()
+                };
                 (r, text)
             } else {
                 if copters.is_some() {

@@ -108,7 +108,7 @@ pub struct SenseContext<'a> {
     /// The room's planes.
     pub planes: &'a [Plane],
     /// Recent emissions, all copters.
-    pub emissions: &'a [Emission],
+    pub emissions: &'a std::collections::VecDeque<Emission>,
     /// Every copter's centre at the start of the step.
     pub centres: &'a [[f32; 3]],
     /// The centres, gridded.

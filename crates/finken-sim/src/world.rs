@@ -207,7 +207,7 @@ pub struct Simulation {
     cones: Vec<[f32; 3]>,
     threads: usize,
     planes: Vec<Plane>,
-    emissions: Vec<Emission>,
+    emissions: std::collections::VecDeque<Emission>,
     emission_grid: Grid,
     timings: StepTimings,
     link: Option<Link>,
@@ -517,7 +517,7 @@ impl Simulation {
             fault_state,
             record_readings: false,
             planes,
-            emissions: Vec::new(),
+            emissions: std::collections::VecDeque::new(),
             emission_grid: Grid::default(),
             timings: StepTimings::default(),
             resolved,
@@ -642,13 +642,21 @@ impl Simulation {
         }
         // New emissions join the log in copter order; those too old to arrive anywhere leave.
         let t1 = std::time::Instant::now();
-        let before = self.emissions.len();
+        let mut changed = false;
         for c in &mut self.copters {
-            self.emissions.append(&mut c.new_emissions);
+            changed |= !c.new_emissions.is_empty();
+            self.emissions.extend(c.new_emissions.drain(..));
         }
+        // The log is in firing order, give or take a step, so the stale ones are at its
+        // front: taking them from there moves nothing (one left behind a fresher one stays a
+        // little longer, and the windows' time test skips it).
         let keep_after = now_us as f64 - 2.0 * LISTEN_US - 20_000.0;
-        self.emissions.retain(|e| e.t_us >= keep_after);
-        if self.emissions.len() != before || self.emission_grid.len() != self.emissions.len() {
+        while self.emissions.front().is_some_and(|e| e.t_us < keep_after) {
+            self.emissions.pop_front();
+            changed = true;
+        }
+        // the grid holds indices into the log: rebuild it whenever the log changed
+        if changed || self.emission_grid.len() != self.emissions.len() {
             self.emission_grid = Grid::build(GRID_CELL, self.emissions.iter().map(|e| e.pos));
         }
         let t2 = std::time::Instant::now();
