@@ -141,12 +141,9 @@ impl DirectivityBound {
         DirectivityBound { ka, bins }
     }
 
-    /// At least the directivity at `cos` (0 dB if `ka` is not this table's).
+    /// At least the directivity at `cos` of this table's piston.
     #[inline]
-    pub fn at(&self, ka: f32, cos: f32) -> f32 {
-        if ka != self.ka {
-            return 0.0;
-        }
+    pub fn at(&self, cos: f32) -> f32 {
         if cos.is_nan() || cos <= 0.0 {
             return DIRECTIVITY_FLOOR_DB + 0.5;
         }
@@ -170,12 +167,9 @@ fn bounds() -> &'static [DirectivityBound; 2] {
 #[inline]
 fn directivity_bound(ka: f32, cos: f32) -> f32 {
     let b = bounds();
-    if ka == b[0].ka {
-        b[0].at(ka, cos)
-    } else if ka == b[1].ka {
-        b[1].at(ka, cos)
-    } else {
-        0.0
+    match b.iter().find(|t| t.ka == ka) {
+        Some(t) => t.at(cos),
+        None => 0.0, // another piston: no bound below the on-axis 0 dB
     }
 }
 

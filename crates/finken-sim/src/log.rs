@@ -92,26 +92,21 @@ impl Log {
                 .add_channel(sid, topic, &encoding, &BTreeMap::new())
                 .map_err(|e| log_err(path, e))
         };
-        let tf = fg(
-            "/tf",
-            foxglove::schemas::FrameTransforms::get_schema(),
-            foxglove::schemas::FrameTransforms::get_message_encoding(),
-        )?;
-        let scene_arena = fg(
-            "/scene/arena",
-            foxglove::schemas::SceneUpdate::get_schema(),
-            foxglove::schemas::SceneUpdate::get_message_encoding(),
-        )?;
-        let scene_copters = fg(
-            "/scene/copters",
-            foxglove::schemas::SceneUpdate::get_schema(),
-            foxglove::schemas::SceneUpdate::get_message_encoding(),
-        )?;
-        let scene_sonars = fg(
-            "/scene/sonars",
-            foxglove::schemas::SceneUpdate::get_schema(),
-            foxglove::schemas::SceneUpdate::get_message_encoding(),
-        )?;
+        use foxglove::schemas::{FrameTransforms, SceneUpdate};
+        let (transforms, scenes) = (
+            (
+                FrameTransforms::get_schema(),
+                FrameTransforms::get_message_encoding(),
+            ),
+            (
+                SceneUpdate::get_schema(),
+                SceneUpdate::get_message_encoding(),
+            ),
+        );
+        let tf = fg("/tf", transforms.0, transforms.1)?;
+        let scene_arena = fg("/scene/arena", scenes.0.clone(), scenes.1.clone())?;
+        let scene_copters = fg("/scene/copters", scenes.0.clone(), scenes.1.clone())?;
+        let scene_sonars = fg("/scene/sonars", scenes.0, scenes.1)?;
         let mut meta = BTreeMap::new();
         meta.insert("name".to_string(), scenario_name.to_string());
         meta.insert("seed".to_string(), seed.to_string());
