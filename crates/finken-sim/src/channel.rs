@@ -226,7 +226,31 @@ impl ChannelParams {
     /// The path length at which the source level plus `gain_db` minus the transmission loss
     /// meets the threshold.
     fn solve_path(&self, gain_db: f32) -> f32 {
-        let budget = self.source_level_db - self.threshold_db + gain_db;
+        self.inverse_tl(self.source_level_db - self.threshold_db + gain_db)
+    }
+
+    /// The farthest copter whose echo can be detected, centre distance, m: where the echo
+    /// of a sphere on the beam's axis, `SL - 2 TL(r) + TS`, meets the threshold (2.2 m with
+    /// the defaults, model section 2), plus the sphere's radius.
+    pub fn copter_echo_reach(&self) -> f32 {
+        let budget = (self.source_level_db + self.target_strength_db - self.threshold_db) / 2.0;
+        self.inverse_tl(budget) + TARGET_RADIUS
+    }
+
+    /// A lower bound of [`ChannelParams::tl`] without a logarithm, within 0.54 dB of it:
+    /// for `r = 2^e (1 + f)`, `log2 r >= e + f` (less 0.01 dB for rounding).
+    #[inline]
+    pub fn tl_lower_bound(&self, r: f32) -> f32 {
+        let r = r.max(0.01);
+        let bits = r.to_bits();
+        let e = ((bits >> 23) & 0xff) as i32 - 127;
+        let f = (bits & 0x7f_ffff) as f32 / (1u32 << 23) as f32;
+        // 20 log10 2 = 6.0206
+        6.020_6 * (e as f32 + f) - 0.01 + self.absorption_db_per_m * r
+    }
+
+    /// The `r` at which [`ChannelParams::tl`] equals `budget` dB.
+    fn inverse_tl(&self, budget: f32) -> f32 {
         // solve 20 log10 r + a r = budget by bisection (monotonic)
         let (mut lo, mut hi) = (0.01f32, 1000.0f32);
         for _ in 0..60 {
@@ -308,12 +332,23 @@ pub struct Arrival {
 }
 
 impl Arrival {
-    /// Ordering key: time, then emitter, so ties resolve the same way on every run.
-    fn key(&self) -> (f64, u32, u8) {
+    /// Ordering key: time, then emitter, then path (direct before reflections, these in
+    /// the order of the room's planes), so ties resolve the same way on every run and in
+    /// whatever order the candidates are visited.
+    fn key(&self) -> (f64, u32, u8, u8) {
+        let path = self.surface.map_or(0, |s| match s {
+            Surface::WallXMin => 1,
+            Surface::WallXMax => 2,
+            Surface::WallYMin => 3,
+            Surface::WallYMax => 4,
+            Surface::Floor => 5,
+            Surface::Ceiling => 6,
+            _ => 7,
+        });
         match self.source {
             Source::ForeignDirect { copter, sonar }
-            | Source::ForeignReflection { copter, sonar } => (self.delay_us, copter, sonar),
-            _ => (self.delay_us, u32::MAX, u8::MAX),
+            | Source::ForeignReflection { copter, sonar } => (self.delay_us, copter, sonar, path),
+            _ => (self.delay_us, u32::MAX, u8::MAX, u8::MAX),
         }
     }
 
@@ -364,7 +399,8 @@ fn norm(a: [f32; 3]) -> f32 {
     dot(a, a).sqrt()
 }
 
-fn reflect_point(p: [f32; 3], plane: &Plane) -> [f32; 3] {
+/// The mirror image of point `p` in `plane`.
+pub fn reflect_point(p: [f32; 3], plane: &Plane) -> [f32; 3] {
     let d = dot(plane.normal, p) - plane.offset;
     [
         p[0] - 2.0 * d * plane.normal[0],
@@ -373,7 +409,8 @@ fn reflect_point(p: [f32; 3], plane: &Plane) -> [f32; 3] {
     ]
 }
 
-fn reflect_dir(v: [f32; 3], plane: &Plane) -> [f32; 3] {
+/// The mirror image of direction `v` in `plane`.
+pub fn reflect_dir(v: [f32; 3], plane: &Plane) -> [f32; 3] {
     let d = dot(plane.normal, v);
     [
         v[0] - 2.0 * d * plane.normal[0],
@@ -472,14 +509,17 @@ impl ChannelParams {
         }
         let cos_rx = dot(r.axis, v) / d.max(1e-6);
         let cos_tx = -dot(axis, v) / d.max(1e-6);
-        let tl = self.tl(d);
         // cheap first: a path that cannot reach the threshold even at the bounds is dropped
-        // (the callers drop it too once its exact level is known)
-        let bound = self.source_level_db
+        // (the callers drop it too once its exact level is known), first with a bound of
+        // the transmission loss that needs no logarithm
+        let budget = self.source_level_db - self.threshold_db
             + directivity_bound(e.ka, cos_tx)
-            + directivity_bound(r.ka, cos_rx)
-            - tl;
-        if bound < self.threshold_db {
+            + directivity_bound(r.ka, cos_rx);
+        if self.tl_lower_bound(d) > budget {
+            return None;
+        }
+        let tl = self.tl(d);
+        if tl > budget {
             return None;
         }
         let level =
@@ -639,6 +679,19 @@ mod tests {
             c.solve_max_path()
         );
         assert_eq!(c.max_path(), DEFAULT_MAX_PATH);
+        // a copter echo: 2 TL(r) = 110 - 26 - 65 = 19 dB: r = 2.13 m from the sphere
+        let echo_reach = c.copter_echo_reach();
+        assert!(
+            (echo(echo_reach - TARGET_RADIUS)).abs() < 0.01,
+            "{echo_reach}"
+        );
+        assert!((echo_reach - 2.23).abs() < 0.01, "{echo_reach}");
+        // the logarithm-free bound is below the loss, and close to it
+        for k in 0..100_000 {
+            let r = 0.005 + k as f32 * 0.0003;
+            let (lb, tl) = (c.tl_lower_bound(r), c.tl(r));
+            assert!(lb <= tl && tl - lb < 0.55, "{r}: {lb} {tl}");
+        }
         // from behind: 20 log10 r + 1.39 r = 45 - 40 dB: r = 1.42 m (3.05 + 1.97)
         let behind = c.reach().behind;
         assert!(

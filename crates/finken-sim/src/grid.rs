@@ -18,50 +18,62 @@ pub struct Grid {
 impl Grid {
     /// A grid of `cell`-metre cells over the points `p` (x, y used).
     pub fn build(cell: f32, points: impl Iterator<Item = [f32; 3]>) -> Grid {
-        let mut entries: Vec<((i32, i32), u32)> = points
+        let keyed: Vec<((i32, i32), u32)> = points
             .enumerate()
             .map(|(i, p)| (Self::key_of(cell, p), i as u32))
             .collect();
-        entries.sort_unstable();
         let mut g = Grid {
             cell,
-            entries,
+            entries: Vec::new(),
             starts: Vec::new(),
             origin: (0, 0),
             dims: (0, 0),
         };
-        g.index();
-        g
-    }
-
-    /// Builds the dense index of cell starts when the items' extent is small enough (at
-    /// most four cells per item, plus 4096).
-    fn index(&mut self) {
-        let (Some(first), Some(last)) = (self.entries.first(), self.entries.last()) else {
-            return;
+        let Some(((x0, y0), (nx, ny))) = Self::extent(&keyed) else {
+            return g;
         };
-        let (x0, x1) = (first.0.0, last.0.0);
-        let (y0, y1) = self
-            .entries
-            .iter()
-            .fold((i32::MAX, i32::MIN), |(lo, hi), ((_, y), _)| {
-                (lo.min(*y), hi.max(*y))
-            });
-        let (nx, ny) = (x1 as i64 - x0 as i64 + 1, y1 as i64 - y0 as i64 + 1);
-        if nx * ny > 4 * self.entries.len() as i64 + 4096 {
-            return;
+        let n = keyed.len();
+        if nx as i64 * ny as i64 > 4 * n as i64 + 4096 {
+            // too sparse for a dense index of cells: sort, and find cells by bisection
+            g.entries = keyed;
+            g.entries.sort_unstable();
+            return g;
         }
-        let (nx, ny) = (nx as i32, ny as i32);
+        // a counting sort by cell: items keep their order within a cell, so the result is
+        // the sort by (cell, index)
+        let cell_of = |(x, y): (i32, i32)| ((x - x0) * ny + (y - y0)) as usize;
         let mut starts = vec![0u32; (nx * ny) as usize + 1];
-        for ((x, y), _) in &self.entries {
-            starts[((x - x0) * ny + (y - y0)) as usize + 1] += 1;
+        for (k, _) in &keyed {
+            starts[cell_of(*k) + 1] += 1;
         }
         for c in 1..starts.len() {
             starts[c] += starts[c - 1];
         }
-        self.starts = starts;
-        self.origin = (x0, y0);
-        self.dims = (nx, ny);
+        let mut next = starts.clone();
+        let mut entries = vec![((0, 0), 0u32); n];
+        for e in keyed {
+            let slot = &mut next[cell_of(e.0)];
+            entries[*slot as usize] = e;
+            *slot += 1;
+        }
+        g.entries = entries;
+        g.starts = starts;
+        g.origin = (x0, y0);
+        g.dims = (nx, ny);
+        g
+    }
+
+    /// The lowest cell and the number of cells along x and y that the keys span (spans
+    /// larger than an `i32` can hold are cut to a size that no dense index takes).
+    fn extent(keyed: &[((i32, i32), u32)]) -> Option<((i32, i32), (i32, i32))> {
+        let first = keyed.first()?;
+        let (mut lo, mut hi) = (first.0, first.0);
+        for ((x, y), _) in keyed {
+            lo = (lo.0.min(*x), lo.1.min(*y));
+            hi = (hi.0.max(*x), hi.1.max(*y));
+        }
+        let span = |a: i32, b: i32| (b as i64 - a as i64 + 1).min(i32::MAX as i64 / 2) as i32;
+        Some((lo, (span(lo.0, hi.0), span(lo.1, hi.1))))
     }
 
     fn key_of(cell: f32, p: [f32; 3]) -> (i32, i32) {
@@ -77,6 +89,51 @@ impl Grid {
     /// Whether the grid is empty.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
+    }
+
+    /// The cell size, m.
+    pub fn cell(&self) -> f32 {
+        self.cell
+    }
+
+    /// The first and last column that hold items (empty: `(0, -1)`).
+    pub fn x_span(&self) -> (i32, i32) {
+        match (self.entries.first(), self.entries.last()) {
+            (Some(a), Some(b)) => (a.0.0, b.0.0),
+            _ => (0, -1),
+        }
+    }
+
+    /// The item at position `k` of the grid's order (by cell, then index).
+    pub fn item(&self, k: usize) -> u32 {
+        self.entries[k].1
+    }
+
+    /// Positions in the grid's order of the items of column `x`, cells `y_lo..=y_hi`: they
+    /// are contiguous, since items are sorted by (column, row).
+    #[inline]
+    pub fn column_range(&self, x: i32, y_lo: i32, y_hi: i32) -> core::ops::Range<usize> {
+        if y_lo > y_hi || self.entries.is_empty() {
+            return 0..0;
+        }
+        if !self.starts.is_empty() {
+            let (x0, y0) = self.origin;
+            let (nx, ny) = self.dims;
+            if x < x0 || x >= x0 + nx {
+                return 0..0;
+            }
+            let (lo, hi) = (y_lo.max(y0), y_hi.min(y0 + ny - 1));
+            if lo > hi {
+                return 0..0;
+            }
+            let base = ((x - x0) * ny) as usize;
+            let a = self.starts[base + (lo - y0) as usize] as usize;
+            let b = self.starts[base + (hi - y0) as usize + 1] as usize;
+            return a..b;
+        }
+        let a = self.entries.partition_point(|(k, _)| *k < (x, y_lo));
+        let b = self.entries.partition_point(|(k, _)| *k <= (x, y_hi));
+        a..b.max(a)
     }
 
     /// Calls `f` with the items of column `x`, cells `y_lo..=y_hi`, in key order.

@@ -20,6 +20,7 @@ pub mod ir;
 pub mod log;
 pub mod logread;
 pub mod onboard;
+pub mod pings;
 pub mod run;
 pub mod scenario;
 pub mod scene;

@@ -107,14 +107,16 @@ pub struct SenseContext<'a> {
     pub channel: &'a ChannelParams,
     /// The room's planes.
     pub planes: &'a [Plane],
-    /// Recent emissions, all copters.
-    pub emissions: &'a std::collections::VecDeque<Emission>,
+    /// How far foreign paths reach ([`ChannelParams::reach`]).
+    pub reach: channel::Reach,
+    /// How far a copter's echo reaches ([`ChannelParams::copter_echo_reach`]), m.
+    pub echo_reach: f32,
+    /// Recent emissions, all copters, indexed by position.
+    pub pings: &'a crate::pings::PingIndex,
     /// Every copter's centre at the start of the step.
     pub centres: &'a [[f32; 3]],
     /// The centres, gridded.
     pub copter_grid: &'a Grid,
-    /// The emissions, gridded by emitter position.
-    pub emission_grid: &'a Grid,
     /// The arena.
     pub arena: &'a Arena,
     /// Every copter's pose at the start of the step.
@@ -305,7 +307,12 @@ impl SenseContext<'_> {
                 }
             }
         }
-        let reach = sonar::MAX_RANGE + channel::TARGET_RADIUS;
+        // an echo off a copter farther than this is below the threshold (`copter_echo`
+        // would return None), and beyond the sensor's range
+        let reach = self
+            .echo_reach
+            .min(sonar::MAX_RANGE + channel::TARGET_RADIUS)
+            + 0.01;
         self.copter_grid.for_each_near(r.pos, reach, |j| {
             if j == c.index {
                 return;
@@ -368,40 +375,94 @@ impl SenseContext<'_> {
     }
 
     /// Closes a window: its own echo against every foreign emission that can arrive in it.
+    /// The direct, floor and ceiling paths are searched from the receiver, each wall's
+    /// reflections from the receiver's mirror image in that wall (the same path, unfolded),
+    /// each over the half-disc that the receiver can hear from ([`crate::pings`]); every
+    /// candidate is judged by the exact path functions.
     fn close_window(&self, c: &Copter, w: &OpenWindow) -> Arrival {
         let ch = self.channel;
         let mut best = w.own;
-        if ch.enabled {
-            let reach = ch.reach();
-            let ceiling_z = self.arena.ceiling.then_some(self.arena.size[2]);
-            self.emission_grid
-                .for_each_near(w.receiver.pos, reach.max, |i| {
-                    let e = &self.emissions[i as usize];
-                    if e.copter == w.receiver.copter && e.sonar == w.receiver.sonar {
-                        return;
-                    }
-                    if (e.t_us - w.receiver.t_us).abs() > LISTEN_US {
-                        return;
-                    }
-                    let target = Some(e.copter);
-                    let clear =
-                        |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.index, target);
-                    let silent = ch.vertical_paths_silent(&w.receiver, e, reach, ceiling_z);
-                    if !silent && let Some(a) = ch.direct(&w.receiver, e, reach, &clear) {
+        if !ch.enabled || self.pings.is_empty() {
+            return best.unwrap_or(NO_ECHO);
+        }
+        let reach = self.reach;
+        let ceiling_z = self.arena.ceiling.then_some(self.arena.size[2]);
+        let r = &w.receiver;
+        let (z_lo, z_hi) = self.pings.z_range();
+        let rz = r.pos[2];
+        // the largest height difference of a direct path (`wall`), and of a direct, floor
+        // or ceiling path, between this receiver and any emitter
+        let wall_dz = (z_hi - rz).abs().max((z_lo - rz).abs());
+        let mut dz = wall_dz.max(z_hi + rz);
+        if let Some(h) = ceiling_z {
+            dz = dz.max((2.0 * h - z_lo - rz).abs());
+        }
+        let speed = ch.speed_of_sound * 1.0e-6; // m/us
+        let (blank, listen) = (finken_core::sonar::maxbotix::BLANK_US as f64, LISTEN_US);
+        // a path of length L from `e` arrives at dt + L / c after the ping: it must lie in
+        // [blank, listen]; the horizontal distance h is at most L, and L at most
+        // sqrt(h^2 + dz^2) (with 1 cm to spare against rounding)
+        let in_time = |e: &Emission, h2: f32, dz: f32| {
+            let dt = e.t_us - r.t_us;
+            let longest = ((listen - dt) * speed as f64) as f32 + 0.01;
+            let shortest = ((blank - dt) * speed as f64) as f32 - 0.01;
+            longest >= 0.0
+                && h2 <= longest * longest
+                && (shortest <= 0.0 || h2 + dz * dz >= shortest * shortest)
+        };
+        let region = |centre: [f32; 3], axis: [f32; 3], dz: f32| crate::pings::Region {
+            centre: [centre[0], centre[1]],
+            radius: reach.max,
+            // a path longer than the behind reach must enter the piston from the front:
+            // axis . v > 0, and the horizontal part of that is at least -|axis z| dz
+            cut: ([axis[0], axis[1]], axis[2].abs() * dz),
+            near: reach.behind,
+        };
+        let target = |e: &Emission| Some(e.copter);
+        let floor_or_ceiling = |p: &&Plane| matches!(p.surface, Surface::Floor | Surface::Ceiling);
+        self.pings.for_each_in(&region(r.pos, r.axis, dz), |e| {
+            if e.copter == r.copter && e.sonar == r.sonar {
+                return;
+            }
+            let (vx, vy) = (e.pos[0] - r.pos[0], e.pos[1] - r.pos[1]);
+            if !in_time(e, vx * vx + vy * vy, dz)
+                || ch.vertical_paths_silent(r, e, reach, ceiling_z)
+            {
+                return;
+            }
+            let clear = |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.index, target(e));
+            if let Some(a) = ch.direct(r, e, reach, &clear) {
+                best = Arrival::earliest(best, a);
+            }
+            if ch.reflections {
+                for plane in self.planes.iter().filter(floor_or_ceiling) {
+                    if let Some(a) = ch.reflected(r, e, plane, reach) {
                         best = Arrival::earliest(best, a);
                     }
-                    if ch.reflections {
-                        for plane in self.planes {
-                            if silent && matches!(plane.surface, Surface::Floor | Surface::Ceiling)
-                            {
-                                continue;
-                            }
-                            if let Some(a) = ch.reflected(&w.receiver, e, plane, reach) {
-                                best = Arrival::earliest(best, a);
-                            }
-                        }
+                }
+            }
+        });
+        if ch.reflections {
+            for plane in self.planes.iter().filter(|p| !floor_or_ceiling(p)) {
+                let d = channel::plane_distance(plane, r.pos);
+                if d <= 0.0 || d > reach.max {
+                    continue; // `reflected` needs the receiver in front, within reach
+                }
+                let image = channel::reflect_point(r.pos, plane);
+                let axis = channel::reflect_dir(r.axis, plane);
+                self.pings.for_each_in(&region(image, axis, wall_dz), |e| {
+                    if e.copter == r.copter && e.sonar == r.sonar {
+                        return;
+                    }
+                    let (vx, vy) = (e.pos[0] - image[0], e.pos[1] - image[1]);
+                    if !in_time(e, vx * vx + vy * vy, wall_dz) {
+                        return;
+                    }
+                    if let Some(a) = ch.reflected(r, e, plane, reach) {
+                        best = Arrival::earliest(best, a);
                     }
                 });
+            }
         }
         best.unwrap_or(NO_ECHO)
     }

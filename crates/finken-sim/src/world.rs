@@ -208,7 +208,7 @@ pub struct Simulation {
     threads: usize,
     planes: Vec<Plane>,
     emissions: std::collections::VecDeque<Emission>,
-    emission_grid: Grid,
+    pings: crate::pings::PingIndex,
     timings: StepTimings,
     link: Option<Link>,
     record_readings: bool,
@@ -221,6 +221,9 @@ pub struct Simulation {
     static_boxes: Vec<([f32; 3], [f32; 3])>,
     copter_grid: Grid,
     per_thread: usize,
+    /// The channel's reaches, computed once (they solve for path lengths).
+    reach: crate::channel::Reach,
+    echo_reach: f32,
 }
 
 /// Where a fault stands in the run.
@@ -512,13 +515,15 @@ impl Simulation {
             static_boxes,
             copter_grid: Grid::default(),
             per_thread: MIN_COPTERS_PER_THREAD,
+            reach: resolved.scenario.channel.reach(),
+            echo_reach: resolved.scenario.channel.copter_echo_reach(),
             link,
             faults,
             fault_state,
             record_readings: false,
             planes,
             emissions: std::collections::VecDeque::new(),
-            emission_grid: Grid::default(),
+            pings: crate::pings::PingIndex::default(),
             timings: StepTimings::default(),
             resolved,
             world,
@@ -616,10 +621,11 @@ impl Simulation {
             dt,
             channel: &self.resolved.scenario.channel,
             planes: &self.planes,
-            emissions: &self.emissions,
+            pings: &self.pings,
+            reach: self.reach,
+            echo_reach: self.echo_reach,
             centres: &centres,
             copter_grid: &copter_grid,
-            emission_grid: &self.emission_grid,
             arena: &self.resolved.arena,
             record_readings: self.record_readings,
             poses: &poses,
@@ -656,8 +662,8 @@ impl Simulation {
             changed = true;
         }
         // the grid holds indices into the log: rebuild it whenever the log changed
-        if changed || self.emission_grid.len() != self.emissions.len() {
-            self.emission_grid = Grid::build(GRID_CELL, self.emissions.iter().map(|e| e.pos));
+        if changed || self.pings.len() != self.emissions.len() {
+            self.pings = crate::pings::PingIndex::build(GRID_CELL, self.emissions.iter());
         }
         let t2 = std::time::Instant::now();
         // 2. Forces, and free flight integrated by finken; copters near a contact go to
@@ -1217,42 +1223,40 @@ fn sensor_model(c: &Copter) -> SensorModel {
 }
 
 /// For each position, the horizontal distance to the nearest other one (infinite alone).
-/// A uniform grid of 2 m cells; beyond the neighbouring cells, an exact scan.
+/// A uniform grid of 2 m cells, searched in discs that double until one holds a neighbour
+/// within its radius (then no nearer one can be outside it).
 pub fn nearest_distances(p: &[Vector]) -> Vec<f32> {
     const CELL: f32 = 2.0;
-    let key = |v: &Vector| ((v.x / CELL).floor() as i64, (v.y / CELL).floor() as i64);
-    let mut cells: Vec<((i64, i64), usize)> =
-        p.iter().enumerate().map(|(i, v)| (key(v), i)).collect();
-    cells.sort_unstable();
+    let grid = Grid::build(CELL, p.iter().map(|v| v.to_array()));
     let dist = |a: &Vector, b: &Vector| ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt();
+    let (lo, hi) = p.iter().filter(|v| v.is_finite()).fold(
+        (
+            Vector::splat(f32::INFINITY),
+            Vector::splat(f32::NEG_INFINITY),
+        ),
+        |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+    );
+    let extent = dist(&lo, &hi);
     (0..p.len())
         .map(|i| {
-            let (cx, cy) = key(&p[i]);
-            let mut best = f32::INFINITY;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    let k = (cx + dx, cy + dy);
-                    let start = cells.partition_point(|(c, _)| *c < k);
-                    for (c, j) in &cells[start..] {
-                        if *c != k {
-                            break;
-                        }
-                        if *j != i {
-                            best = best.min(dist(&p[i], &p[*j]));
-                        }
+            if !p[i].is_finite() {
+                return f32::INFINITY; // nothing is at a finite distance from it
+            }
+            let mut radius = CELL;
+            loop {
+                let mut best = f32::INFINITY;
+                grid.for_each_near(p[i].to_array(), radius, |j| {
+                    if j as usize != i {
+                        best = best.min(dist(&p[i], &p[j as usize]));
                     }
+                });
+                // past the finite points' extent the disc holds them all (non-finite
+                // ones are never nearest)
+                if best <= radius || radius > extent {
+                    return best;
                 }
+                radius *= 2.0;
             }
-            if best > CELL {
-                // nothing in the neighbouring cells: the nearest may be anywhere
-                best = p
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, _)| *j != i)
-                    .map(|(_, q)| dist(&p[i], q))
-                    .fold(f32::INFINITY, f32::min);
-            }
-            best
         })
         .collect()
 }

@@ -44,6 +44,19 @@ fn golden_hashes() {
 }
 
 #[test]
+fn the_channel_culls_change_nothing() {
+    // 100 copters in the hall, channel on: this hash was minted when every window visited
+    // every ping within 15.3 m and every room plane (session 2, before the half-disc
+    // queries, the mirror-image wall passes, the time-distance test and the loss bound).
+    // The culls are exact, so the hash must not move when they are tightened.
+    let mut sim = Simulation::new(builtin::hall_scenario_sized(100, None, 5.0, 1)).unwrap();
+    for _ in 0..2000 {
+        sim.step();
+    }
+    assert_eq!(format!("{:016x}", sim.state_hash()), "6976739d112fb40f");
+}
+
+#[test]
 fn two_runs_agree() {
     assert_eq!(hash_of("sim-2", 10.0, 1), hash_of("sim-2", 10.0, 1));
 }
