@@ -354,11 +354,15 @@ impl Arrival {
 
     /// The earlier of two arrivals (by time, then emitter).
     pub fn earliest(a: Option<Arrival>, b: Arrival) -> Option<Arrival> {
-        match a {
-            Some(x) if x.key().partial_cmp(&b.key()) != Some(core::cmp::Ordering::Greater) => {
-                Some(x)
-            }
-            _ => Some(b),
+        if b.beats(a) { Some(b) } else { a }
+    }
+
+    /// Whether this arrival would replace `best` as the earliest.
+    #[inline]
+    pub fn beats(&self, best: Option<Arrival>) -> bool {
+        match best {
+            Some(x) => x.key().partial_cmp(&self.key()) == Some(core::cmp::Ordering::Greater),
+            None => true,
         }
     }
 }
@@ -563,8 +567,15 @@ impl ChannelParams {
         reach: Reach,
         clear: &dyn Fn([f32; 3], [f32; 3]) -> bool,
     ) -> Option<Arrival> {
+        self.direct_unobstructed(r, e, reach)
+            .filter(|_| clear(r.pos, e.pos))
+    }
+
+    /// [`ChannelParams::direct`] as if the line of sight were clear: the caller checks it
+    /// (only for an arrival that would win the window, since the check costs a ray).
+    pub fn direct_unobstructed(&self, r: &Receiver, e: &Emission, reach: Reach) -> Option<Arrival> {
         let (delay, level) = self.foreign_path(r, e, e.pos, e.axis, reach)?;
-        (level >= self.threshold_db && clear(r.pos, e.pos)).then_some(Arrival {
+        (level >= self.threshold_db).then_some(Arrival {
             delay_us: delay,
             level_db: level,
             source: Source::ForeignDirect {

@@ -21,6 +21,7 @@ pub mod log;
 pub mod logread;
 pub mod onboard;
 pub mod pings;
+pub mod pool;
 pub mod run;
 pub mod scenario;
 pub mod scene;

@@ -298,12 +298,15 @@ impl SenseContext<'_> {
         let ch = self.channel;
         let pos = vec3(r.pos);
         let mut best: Option<Arrival> = None;
+        // line-of-sight rays only for echoes that would win
         for plane in self.planes {
-            if let Some(a) = ch.plane_echo(r, plane) {
+            if let Some(a) = ch.plane_echo(r, plane)
+                && a.beats(best)
+            {
                 let range = channel::plane_distance(plane, r.pos);
                 let foot = pos - vec3(plane.normal) * range;
                 if self.clear(pos, foot, c.index, None) {
-                    best = Arrival::earliest(best, a);
+                    best = Some(a);
                 }
             }
         }
@@ -327,9 +330,10 @@ impl SenseContext<'_> {
                 return;
             }
             if let Some(a) = ch.copter_echo(r, centre, j)
+                && a.beats(best)
                 && self.clear(pos, vec3(centre), c.index, Some(j))
             {
-                best = Arrival::earliest(best, a);
+                best = Some(a);
             }
         });
         if !(self.arena.boxes.is_empty() && self.arena.obstacles.is_empty()) {
@@ -430,9 +434,12 @@ impl SenseContext<'_> {
             {
                 return;
             }
-            let clear = |a: [f32; 3], b: [f32; 3]| self.clear(vec3(a), vec3(b), c.index, target(e));
-            if let Some(a) = ch.direct(r, e, reach, &clear) {
-                best = Arrival::earliest(best, a);
+            // the line of sight (a ray) only for an arrival that would win
+            if let Some(a) = ch.direct_unobstructed(r, e, reach)
+                && a.beats(best)
+                && self.clear(vec3(r.pos), vec3(e.pos), c.index, target(e))
+            {
+                best = Some(a);
             }
             if ch.reflections {
                 for plane in self.planes.iter().filter(floor_or_ceiling) {

@@ -19,6 +19,7 @@ use crate::grid::Grid;
 use crate::imu::Imu;
 use crate::ir::IrSensor;
 use crate::onboard::Onboard;
+use crate::pool::Pool;
 use crate::scenario::{CopterSpec, Mode, Resolved, Start};
 use crate::sensing::{LISTEN_US, OpenWindow, ReadingRecord, SenseContext, SonarCounts};
 use crate::sonar;
@@ -182,6 +183,8 @@ pub struct Copter {
     pub(crate) ka: f32,
     pub(crate) windows: Vec<OpenWindow>,
     pub(crate) new_emissions: Vec<Emission>,
+    /// This step's rotor force and torque for rapier (copters it simulates), world.
+    rapier_wrench: Option<(Vector, Vector)>,
     pub(crate) ir: IrSensor,
     pub(crate) imu: Imu,
 }
@@ -205,7 +208,7 @@ pub struct Simulation {
     events: Vec<Event>,
     next_track: u64,
     cones: Vec<[f32; 3]>,
-    threads: usize,
+    pool: Pool,
     planes: Vec<Plane>,
     emissions: std::collections::VecDeque<Emission>,
     pings: crate::pings::PingIndex,
@@ -470,6 +473,7 @@ impl Simulation {
                 ka: spec.sonar.variant.ka(),
                 windows: Vec::new(),
                 new_emissions: Vec::new(),
+                rapier_wrench: None,
                 ir: IrSensor::new(spec.ir, s.seed, index),
                 imu: Imu::new(s.seed, index),
             });
@@ -533,7 +537,7 @@ impl Simulation {
             events: Vec::new(),
             next_track: 0,
             cones: sonar::cone_directions(sonar::VREP_HALF_ANGLE),
-            threads: 1,
+            pool: Pool::new(1),
         };
         sim.hand_over();
         Ok(sim)
@@ -587,11 +591,27 @@ impl Simulation {
         self.per_thread = copters_per_thread.max(1);
     }
 
-    /// Sets how many threads the sensing and flight-software stage uses (1 = this thread).
-    /// Results are bit-identical for every count: each copter's work reads the world and
-    /// writes only that copter.
+    /// Sets how many threads the per-copter stages use (sensing and flight software,
+    /// forces and free flight, downwash, the hand-over to rapier; 1 = this thread). The
+    /// threads live until the next call or the end of the simulation. Results are
+    /// bit-identical for every count: each copter's work reads the world and writes only
+    /// that copter.
     pub fn set_threads(&mut self, threads: usize) {
-        self.threads = threads.max(1);
+        if threads.max(1) != self.pool.threads() {
+            self.pool = Pool::new(threads);
+        }
+    }
+
+    /// The threads the per-copter stages use.
+    pub fn threads(&self) -> usize {
+        self.pool.threads()
+    }
+
+    fn split(&self) -> Split<'_> {
+        Split {
+            pool: &self.pool,
+            per_thread: self.per_thread,
+        }
     }
 
     /// Advances one physics step.
@@ -633,19 +653,11 @@ impl Simulation {
             max_radius: self.max_radius,
             half_heights: &self.half_heights,
         };
-        if self.threads <= 1 || self.copters.len() < self.per_thread * self.threads {
-            for c in &mut self.copters {
-                ctx.sense_and_control(c);
-            }
-        } else {
-            let chunk = self.copters.len().div_ceil(self.threads);
-            std::thread::scope(|scope| {
-                for part in self.copters.chunks_mut(chunk) {
-                    let ctx = &ctx;
-                    scope.spawn(move || part.iter_mut().for_each(|c| ctx.sense_and_control(c)));
-                }
-            });
-        }
+        let split = Split {
+            pool: &self.pool,
+            per_thread: self.per_thread,
+        };
+        split.for_each(&mut self.copters, |_, c| ctx.sense_and_control(c));
         // New emissions join the log in copter order; those too old to arrive anywhere leave.
         let t1 = std::time::Instant::now();
         let mut changed = false;
@@ -672,17 +684,14 @@ impl Simulation {
         let downwash = self.downwash_forces(&copter_grid, &centres);
         let gravity = self.world.gravity;
         let any_in_rapier = self.copters.iter().any(|c| c.in_rapier);
-        for (c, extra_down) in self.copters.iter_mut().zip(downwash) {
-            if c.spec.mode == Mode::Parked {
-                c.yaw += c.turn_rate * dt;
-                self.world.bodies[c.body]
-                    .set_next_kinematic_rotation(Rotation::from_rotation_z(c.yaw));
-                continue;
-            }
-            if c.crash.is_some() {
-                // the rotors stopped with the crash; rapier lets the wreck fall and, once it
+        // each copter's own forces and free flight, on any number of threads; rapier's
+        // bodies are written afterwards, in copter order
+        split.for_each(&mut self.copters, |i, c| {
+            c.rapier_wrench = None;
+            if c.spec.mode == Mode::Parked || c.crash.is_some() {
+                // a wreck's rotors stopped with the crash; rapier lets it fall and, once it
                 // lies still, sleep
-                continue;
+                return;
             }
             let a = &c.airframe;
             c.motors.step(c.commands, a.motor_tau, dt);
@@ -700,16 +709,25 @@ impl Simulation {
             let st = &mut c.state;
             let rot = st.pose.rotation;
             let thrust = rot * Vector::new(0.0, 0.0, f.iter().sum::<f32>());
-            let force = thrust - st.linvel * a.linear_drag - Vector::Z * extra_down;
+            let force = thrust - st.linvel * a.linear_drag - Vector::Z * downwash[i];
             let torque = rot * torque_flu - st.angvel * a.angular_drag;
             if c.in_rapier {
+                c.rapier_wrench = Some((force, torque));
+            } else {
+                crate::flight::integrate(st, force, torque, a.mass, a.inertia(), gravity, dt);
+            }
+        });
+        for c in &mut self.copters {
+            if c.spec.mode == Mode::Parked {
+                c.yaw += c.turn_rate * dt;
+                self.world.bodies[c.body]
+                    .set_next_kinematic_rotation(Rotation::from_rotation_z(c.yaw));
+            } else if let Some((force, torque)) = c.rapier_wrench {
                 let b = &mut self.world.bodies[c.body];
                 b.reset_forces(false);
                 b.reset_torques(false);
                 b.add_force(force, true);
                 b.add_torque(torque, true);
-            } else {
-                crate::flight::integrate(st, force, torque, a.mass, a.inertia(), gravity, dt);
             }
         }
         // 3. Physics: rapier for the copters near contacts (skipped when there are none).
@@ -751,34 +769,32 @@ impl Simulation {
         let area =
             |a: &AirframeParams| 4.0 * std::f32::consts::PI * (a.rotor_diameter / 2.0).powi(2);
         let flying = |c: &Copter| c.crash.is_none() && c.spec.mode != Mode::Parked;
-        self.copters
-            .iter()
-            .map(|below| {
-                if !flying(below) {
-                    return 0.0;
+        self.split().map(self.copters.len(), |i| {
+            let below = &self.copters[i];
+            if !flying(below) {
+                return 0.0;
+            }
+            let me = centres[below.index as usize];
+            let mut w = 0.0f32;
+            grid.for_each_near(me, p.range, |j| {
+                let above = &self.copters[j as usize];
+                let c = centres[j as usize];
+                let dz = c[2] - me[2];
+                if j == below.index || !flying(above) || dz <= 0.0 {
+                    return;
                 }
-                let me = centres[below.index as usize];
-                let mut w = 0.0f32;
-                grid.for_each_near(me, p.range, |j| {
-                    let above = &self.copters[j as usize];
-                    let c = centres[j as usize];
-                    let dz = c[2] - me[2];
-                    if j == below.index || !flying(above) || dz <= 0.0 {
-                        return;
-                    }
-                    let r = ((c[0] - me[0]).powi(2) + (c[1] - me[1]).powi(2)).sqrt();
-                    if r > p.range {
-                        return;
-                    }
-                    let t: f32 = above.motors.thrust.iter().sum();
-                    let u_h = DownwashParams::exit_speed(t, area(&above.airframe));
-                    w += p.wake_speed(u_h, 2.0 * above.airframe.rotor_diameter, dz, r);
-                });
-                let t: f32 = below.motors.thrust.iter().sum();
-                let u_below = DownwashParams::exit_speed(t, area(&below.airframe));
-                if w > 0.0 { p.force(t, u_below, w) } else { 0.0 }
-            })
-            .collect()
+                let r = ((c[0] - me[0]).powi(2) + (c[1] - me[1]).powi(2)).sqrt();
+                if r > p.range {
+                    return;
+                }
+                let t: f32 = above.motors.thrust.iter().sum();
+                let u_h = DownwashParams::exit_speed(t, area(&above.airframe));
+                w += p.wake_speed(u_h, 2.0 * above.airframe.rotor_diameter, dz, r);
+            });
+            let t: f32 = below.motors.thrust.iter().sum();
+            let u_below = DownwashParams::exit_speed(t, area(&below.airframe));
+            if w > 0.0 { p.force(t, u_below, w) } else { 0.0 }
+        })
     }
 
     /// Keep every sonar reading in `Copter::recent_readings` until someone takes them (the
@@ -1007,49 +1023,47 @@ impl Simulation {
         let reach = 2.0 * self.max_radius
             + crate::flight::contact_margin(2.0 * fastest, dt)
             + RELEASE_MARGIN;
-        let wanted: Vec<bool> = (0..self.copters.len())
-            .map(|i| {
-                let c = &self.copters[i];
-                if matches!(c.crash, Some(k) if k.cause == Surface::NonFinite) {
-                    return false;
+        let wanted: Vec<bool> = self.split().map(self.copters.len(), |i| {
+            let c = &self.copters[i];
+            if matches!(c.crash, Some(k) if k.cause == Surface::NonFinite) {
+                return false;
+            }
+            if c.crash.is_some() || c.spec.mode == Mode::Parked {
+                return true;
+            }
+            let hysteresis = if c.in_rapier { RELEASE_MARGIN } else { 0.0 };
+            let p = centres[i];
+            let r = self.radii[i] + crate::flight::contact_margin(speeds[i], dt) + hysteresis;
+            if self
+                .planes
+                .iter()
+                .any(|pl| crate::channel::plane_distance(pl, p) < r)
+            {
+                return true;
+            }
+            if self
+                .static_boxes
+                .iter()
+                .any(|(lo, hi)| (0..3).all(|k| p[k] > lo[k] - r && p[k] < hi[k] + r))
+            {
+                return true;
+            }
+            let mut near = false;
+            grid.for_each_near(p, reach, |j| {
+                let j = j as usize;
+                if j == i || near {
+                    return;
                 }
-                if c.crash.is_some() || c.spec.mode == Mode::Parked {
-                    return true;
-                }
-                let hysteresis = if c.in_rapier { RELEASE_MARGIN } else { 0.0 };
-                let p = centres[i];
-                let r = self.radii[i] + crate::flight::contact_margin(speeds[i], dt) + hysteresis;
-                if self
-                    .planes
-                    .iter()
-                    .any(|pl| crate::channel::plane_distance(pl, p) < r)
-                {
-                    return true;
-                }
-                if self
-                    .static_boxes
-                    .iter()
-                    .any(|(lo, hi)| (0..3).all(|k| p[k] > lo[k] - r && p[k] < hi[k] + r))
-                {
-                    return true;
-                }
-                let mut near = false;
-                grid.for_each_near(p, reach, |j| {
-                    let j = j as usize;
-                    if j == i || near {
-                        return;
-                    }
-                    let q = centres[j];
-                    let d2 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>();
-                    let lim = self.radii[i]
-                        + self.radii[j]
-                        + crate::flight::contact_margin(speeds[i] + speeds[j], dt)
-                        + hysteresis;
-                    near = d2 < lim * lim;
-                });
-                near
-            })
-            .collect();
+                let q = centres[j];
+                let d2 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>();
+                let lim = self.radii[i]
+                    + self.radii[j]
+                    + crate::flight::contact_margin(speeds[i] + speeds[j], dt)
+                    + hysteresis;
+                near = d2 < lim * lim;
+            });
+            near
+        });
         for (c, want) in self.copters.iter_mut().zip(wanted) {
             if want == c.in_rapier {
                 continue;
@@ -1259,6 +1273,70 @@ pub fn nearest_distances(p: &[Vector]) -> Vec<f32> {
             }
         })
         .collect()
+}
+
+/// How the per-copter stages split over threads: the pool, and the fewest items a thread
+/// must get before it is worth waking (below that, one thread does all).
+#[derive(Debug, Clone, Copy)]
+struct Split<'a> {
+    pool: &'a Pool,
+    per_thread: usize,
+}
+
+impl Split<'_> {
+    /// Tasks per thread: more than one evens out copters that cost more (near walls, in
+    /// crowds) or less (wrecks).
+    const TASKS_PER_THREAD: usize = 4;
+
+    /// The chunk size for `n` items, or None to stay on this thread.
+    fn chunk(&self, n: usize) -> Option<usize> {
+        let threads = self.pool.threads();
+        (threads > 1 && n >= self.per_thread * threads)
+            .then(|| n.div_ceil(threads * Self::TASKS_PER_THREAD).max(1))
+    }
+
+    /// Calls `f(i, item)` for every item, in chunks over the pool's threads. Each call may
+    /// write only its own item, so the result is the same on any number of threads.
+    fn for_each<T: Send>(&self, items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
+        let Some(chunk) = self.chunk(items.len()) else {
+            items.iter_mut().enumerate().for_each(|(i, c)| f(i, c));
+            return;
+        };
+        let parts: Vec<std::sync::Mutex<&mut [T]>> =
+            items.chunks_mut(chunk).map(std::sync::Mutex::new).collect();
+        self.pool.run(parts.len(), &|k| {
+            // each task locks only its own chunk: never contended
+            let mut part = parts[k]
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            for (j, c) in part.iter_mut().enumerate() {
+                f(k * chunk + j, c);
+            }
+        });
+    }
+
+    /// `(0..n).map(f).collect()` over the pool's threads; the results in index order.
+    fn map<R: Send>(&self, n: usize, f: impl Fn(usize) -> R + Sync) -> Vec<R> {
+        let Some(chunk) = self.chunk(n) else {
+            return (0..n).map(f).collect();
+        };
+        let parts: Vec<std::sync::Mutex<Vec<R>>> = (0..n.div_ceil(chunk))
+            .map(|_| std::sync::Mutex::new(Vec::new()))
+            .collect();
+        self.pool.run(parts.len(), &|k| {
+            let v: Vec<R> = (k * chunk..((k + 1) * chunk).min(n)).map(&f).collect();
+            *parts[k]
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner) = v;
+        });
+        parts
+            .into_iter()
+            .flat_map(|m| {
+                m.into_inner()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+            })
+            .collect()
+    }
 }
 
 /// FNV-1a, 64 bit.

@@ -49,11 +49,20 @@ fn the_channel_culls_change_nothing() {
     // every ping within 15.3 m and every room plane (session 2, before the half-disc
     // queries, the mirror-image wall passes, the time-distance test and the loss bound).
     // The culls are exact, so the hash must not move when they are tightened.
-    let mut sim = Simulation::new(builtin::hall_scenario_sized(100, None, 5.0, 1)).unwrap();
-    for _ in 0..2000 {
-        sim.step();
+    // On two threads (every stage split: sensing, forces, downwash, hand-over), the same.
+    for threads in [1, 2] {
+        let mut sim = Simulation::new(builtin::hall_scenario_sized(100, None, 5.0, 1)).unwrap();
+        sim.set_threads(threads);
+        sim.set_parallel_threshold(8);
+        for _ in 0..2000 {
+            sim.step();
+        }
+        assert_eq!(
+            format!("{:016x}", sim.state_hash()),
+            "6976739d112fb40f",
+            "{threads} threads"
+        );
     }
-    assert_eq!(format!("{:016x}", sim.state_hash()), "6976739d112fb40f");
 }
 
 #[test]
