@@ -93,6 +93,9 @@ pub struct Onboard {
     control_period_us: f64,
     control_k: u64,
     pending: Vec<Pending>,
+    /// The earliest `available_us` in `pending` (`u64::MAX` if none): checked every step
+    /// without touching the vector (a cache miss per copter per step in large swarms).
+    next_pending_us: u64,
     raw: SonarArray<f32>,
     gated: SonarArray<f32>,
     gate: Gate,
@@ -184,6 +187,7 @@ impl Onboard {
             control_period_us: 1.0e6 / spec.control_hz,
             control_k: 1,
             pending: Vec::with_capacity(8),
+            next_pending_us: u64::MAX,
             raw: SonarArray::splat(3.0),
             gated: SonarArray::splat(3.0),
             gate,
@@ -246,6 +250,7 @@ impl Onboard {
             sonar: ping.sonar,
             metres,
         });
+        self.next_pending_us = self.next_pending_us.min(available_us);
     }
 
     /// The raw sonar values in force (metres).
@@ -339,14 +344,22 @@ impl Onboard {
     /// `dt` seconds; returns the four motor commands in [0, 1] (NE, SE, SW, NW).
     pub fn step(&mut self, now_us: u64, dt: f32, input: &SensorInput) -> [f32; 4] {
         // Readings that have become available to the filters.
-        let mut i = 0;
-        while i < self.pending.len() {
-            if self.pending[i].available_us <= now_us {
-                let p = self.pending.swap_remove(i);
-                self.accept_reading(p);
-            } else {
-                i += 1;
+        if self.next_pending_us <= now_us {
+            let mut i = 0;
+            while i < self.pending.len() {
+                if self.pending[i].available_us <= now_us {
+                    let p = self.pending.swap_remove(i);
+                    self.accept_reading(p);
+                } else {
+                    i += 1;
+                }
             }
+            self.next_pending_us = self
+                .pending
+                .iter()
+                .map(|p| p.available_us)
+                .min()
+                .unwrap_or(u64::MAX);
         }
         if self.mode == Mode::Parked {
             return [0.0; 4];

@@ -68,6 +68,49 @@ pub struct ReadingRecord {
     pub source: Source,
 }
 
+/// Where one copter's sensing stage spent its time, when profiling is on
+/// ([`crate::Simulation::set_profiling`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Profile {
+    /// Closing listening windows: the acoustic channel (foreign pings, their reflections,
+    /// line-of-sight rays).
+    pub channel: std::time::Duration,
+    /// Firing pings (the own echo: beams, rays, copter echoes), the IR ray, the IMU.
+    pub sensors: std::time::Duration,
+    /// The flight software (filters, behaviour, height and attitude loops) and the pilot.
+    pub control: std::time::Duration,
+}
+
+impl core::ops::AddAssign for Profile {
+    fn add_assign(&mut self, o: Profile) {
+        self.channel += o.channel;
+        self.sensors += o.sensors;
+        self.control += o.control;
+    }
+}
+
+/// A stopwatch that reads the clock only when profiling.
+#[derive(Clone, Copy)]
+struct Clock(Option<std::time::Instant>);
+
+impl Clock {
+    fn start(on: bool) -> Clock {
+        Clock(on.then(std::time::Instant::now))
+    }
+
+    /// Adds the time since the last lap to `to`.
+    fn lap(self, to: &mut std::time::Duration) -> Clock {
+        match self.0 {
+            Some(t) => {
+                let now = std::time::Instant::now();
+                *to += now - t;
+                Clock(Some(now))
+            }
+            None => self,
+        }
+    }
+}
+
 /// A listening window that has not closed yet.
 #[derive(Debug, Clone, Copy)]
 pub struct OpenWindow {
@@ -129,6 +172,8 @@ pub struct SenseContext<'a> {
     pub half_heights: &'a [f32],
     /// Keep each reading for the log.
     pub record_readings: bool,
+    /// Time the parts of each copter's sensing stage ([`Profile`]).
+    pub profile: bool,
 }
 
 const NO_ECHO: Arrival = Arrival {
@@ -530,16 +575,26 @@ impl SenseContext<'_> {
         let sonar_now = c.sonar_clock_us(self.now_us);
         let dt_us = self.dt as f64 * 1.0e6;
         // Windows that closed before this step: every emission that can reach them is known.
-        let mut i = 0;
-        while i < c.windows.len() {
-            if c.windows[i].close_us + dt_us <= self.now_us as f64 {
-                let w = c.windows.remove(i);
-                let winner = self.close_window(c, &w);
-                self.record(c, &w.ping, w.receiver.t_us, &winner, w.wall_distance);
-            } else {
-                i += 1;
+        let clock = Clock::start(self.profile);
+        // (`next_close_us` spares a look into the vector, a cache miss in large swarms)
+        if c.next_close_us + dt_us <= self.now_us as f64 {
+            let mut i = 0;
+            while i < c.windows.len() {
+                if c.windows[i].close_us + dt_us <= self.now_us as f64 {
+                    let w = c.windows.remove(i);
+                    let winner = self.close_window(c, &w);
+                    self.record(c, &w.ping, w.receiver.t_us, &winner, w.wall_distance);
+                } else {
+                    i += 1;
+                }
             }
+            c.next_close_us = c
+                .windows
+                .iter()
+                .map(|w| w.close_us)
+                .fold(f64::INFINITY, f64::min);
         }
+        let clock = clock.lap(&mut c.profile.channel);
         // Pings due now: geometry frozen at the firing time (model section 3).
         let up = pose.rotation * Vector::Z;
         while let Some(ping) = c.onboard.take_due_ping(sonar_now) {
@@ -588,6 +643,7 @@ impl SenseContext<'_> {
                 axis: receiver.axis,
                 ka: c.ka,
             });
+            c.next_close_us = c.next_close_us.min(t_us + LISTEN_US);
             c.windows.push(OpenWindow {
                 ping,
                 receiver,
@@ -596,6 +652,7 @@ impl SenseContext<'_> {
                 wall_distance,
             });
         }
+        let clock = clock.lap(&mut c.profile.sensors);
         // A pilot who watches the copter (Mixed-Manual, `wander`).
         if let Some(crate::scenario::PilotSpec::Wander {
             hold_s,
@@ -629,6 +686,7 @@ impl SenseContext<'_> {
             let roll = (-a_body.y / GRAVITY).atan().to_degrees();
             c.onboard.set_pilot(Some([stick(roll), stick(pitch), 0.0]));
         }
+        let clock = clock.lap(&mut c.profile.control);
         // IR
         let down = -up;
         // The ray starts 1 cm inside the body so that a copter resting on the floor (contacts
@@ -673,7 +731,9 @@ impl SenseContext<'_> {
             rates,
             ir_counts,
         };
+        let clock = clock.lap(&mut c.profile.sensors);
         c.commands = c.onboard.step(self.now_us, self.dt, &input);
+        clock.lap(&mut c.profile.control);
         c.prev_linvel = linvel;
     }
 }

@@ -182,6 +182,10 @@ pub struct Copter {
     pub(crate) prev_linvel: Vector,
     pub(crate) ka: f32,
     pub(crate) windows: Vec<OpenWindow>,
+    /// Where this copter's sensing stage spent its time (when profiling).
+    pub(crate) profile: crate::sensing::Profile,
+    /// The earliest `close_us` of `windows` (infinite if none).
+    pub(crate) next_close_us: f64,
     pub(crate) new_emissions: Vec<Emission>,
     /// This step's rotor force and torque for rapier (copters it simulates), world.
     rapier_wrench: Option<(Vector, Vector)>,
@@ -224,6 +228,7 @@ pub struct Simulation {
     static_boxes: Vec<([f32; 3], [f32; 3])>,
     copter_grid: Grid,
     per_thread: usize,
+    profiling: bool,
     /// The channel's reaches, computed once (they solve for path lengths).
     reach: crate::channel::Reach,
     echo_reach: f32,
@@ -473,6 +478,8 @@ impl Simulation {
                 ka: spec.sonar.variant.ka(),
                 windows: Vec::new(),
                 new_emissions: Vec::new(),
+                profile: Default::default(),
+                next_close_us: f64::INFINITY,
                 rapier_wrench: None,
                 ir: IrSensor::new(spec.ir, s.seed, index),
                 imu: Imu::new(s.seed, index),
@@ -519,6 +526,7 @@ impl Simulation {
             static_boxes,
             copter_grid: Grid::default(),
             per_thread: MIN_COPTERS_PER_THREAD,
+            profiling: false,
             reach: resolved.scenario.channel.reach(),
             echo_reach: resolved.scenario.channel.copter_echo_reach(),
             link,
@@ -648,6 +656,7 @@ impl Simulation {
             copter_grid: &copter_grid,
             arena: &self.resolved.arena,
             record_readings: self.record_readings,
+            profile: self.profiling,
             poses: &poses,
             shapes: &self.shapes,
             max_radius: self.max_radius,
@@ -837,6 +846,23 @@ impl Simulation {
     /// Where the time of the steps so far went.
     pub fn timings(&self) -> StepTimings {
         self.timings
+    }
+
+    /// Times the parts of the sensing stage of every copter (a few clock reads per copter
+    /// and step, so a little slower); see [`Simulation::profile`]. Off by default.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profiling = on;
+    }
+
+    /// The sensing stage's time by part, summed over the copters (zero unless
+    /// [`Simulation::set_profiling`]). With several threads the sum is CPU time, more than
+    /// the stage's wall time.
+    pub fn profile(&self) -> crate::sensing::Profile {
+        let mut p = crate::sensing::Profile::default();
+        for c in &self.copters {
+            p += c.profile;
+        }
+        p
     }
 
     /// The scenario's faults as resolved for this run (random copters and times drawn).

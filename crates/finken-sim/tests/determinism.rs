@@ -66,6 +66,20 @@ fn the_channel_culls_change_nothing() {
 }
 
 #[test]
+fn profiling_changes_nothing_and_times_every_part() {
+    let mut sim = Simulation::new(builtin::load("sim-2").unwrap()).unwrap();
+    sim.set_profiling(true);
+    for _ in 0..(5.0 * sim.resolved.scenario.physics_hz) as u64 {
+        sim.step();
+    }
+    assert_eq!(format!("{:016x}", sim.state_hash()), "1d74b28f36d54935");
+    let p = sim.profile();
+    let zero = std::time::Duration::ZERO;
+    assert!(p.channel > zero && p.sensors > zero && p.control > zero, "{p:?}");
+    assert!(p.channel + p.sensors + p.control <= sim.timings().sensing, "{p:?}");
+}
+
+#[test]
 fn two_runs_agree() {
     assert_eq!(hash_of("sim-2", 10.0, 1), hash_of("sim-2", 10.0, 1));
 }
