@@ -1,6 +1,7 @@
 """The scaling study: cost against swarm size, and swarm stability against arena size.
 
     python benches/scaling.py [--bin target/release/finken] [--out out/scaling] [--quick]
+                              [--cost-only]
 
 1. Cost: `finken run hall --copters N` (the full model: 400 Hz physics, attitude loop, the
    firmware's sonar schedule with beams and the channel on, IR, IMU, Wall-Avoid; one copter
@@ -126,11 +127,19 @@ def main() -> None:
     p.add_argument("--bin", default="target/release/finken")
     p.add_argument("--out", default="out/scaling")
     p.add_argument("--quick", action="store_true", help="smaller sizes, fewer seeds (a smoke run)")
+    p.add_argument("--cost-only", action="store_true", help="only part 1, the cost (minutes, not an hour)")
     a = p.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     sizes = [1, 10, 100] if a.quick else [1, 10, 100, 1000, 10_000]
     costs = cost(a.bin, sizes, [1, 2])
+    if a.cost_only:
+        with open(out / "cost.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(costs[0]))
+            w.writeheader()
+            w.writerows(costs)
+        print(out / "cost.csv")
+        return
     stab = stability(a.bin, [2, 4] if a.quick else [2, 4, 8, 16], 2 if a.quick else 3,
                      30.0 if a.quick else 60.0, 6.0 if a.quick else 16.0)
     for name, rows in (("cost.csv", costs), ("stability.csv", stab)):

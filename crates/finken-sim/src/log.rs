@@ -61,6 +61,9 @@ impl Log {
         })?;
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // zstd's fastest level: the default (3) took a fifth of a logged run's time;
+            // level 1 writes the hall's 100-copter log about 10 % larger
+            .compression_level(1)
             .chunk_size(Some(256 * 1024))
             .profile("finken");
         let mut writer = opts
