@@ -75,8 +75,14 @@ fn profiling_changes_nothing_and_times_every_part() {
     assert_eq!(format!("{:016x}", sim.state_hash()), "1d74b28f36d54935");
     let p = sim.profile();
     let zero = std::time::Duration::ZERO;
-    assert!(p.channel > zero && p.sensors > zero && p.control > zero, "{p:?}");
-    assert!(p.channel + p.sensors + p.control <= sim.timings().sensing, "{p:?}");
+    assert!(
+        p.channel > zero && p.sensors > zero && p.control > zero,
+        "{p:?}"
+    );
+    assert!(
+        p.channel + p.sensors + p.control <= sim.timings().sensing,
+        "{p:?}"
+    );
 }
 
 #[test]
