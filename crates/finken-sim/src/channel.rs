@@ -558,22 +558,10 @@ impl ChannelParams {
     }
 
     /// A foreign emission heard directly, if it arrives inside the window and above the
-    /// threshold. `clear` tells whether the line of sight is free; `reach` is
+    /// threshold, as if the line of sight were clear: the caller checks that (only for an
+    /// arrival that would win the window, since the check costs a ray). `reach` is
     /// [`ChannelParams::reach`], computed once by the caller.
-    pub fn direct(
-        &self,
-        r: &Receiver,
-        e: &Emission,
-        reach: Reach,
-        clear: &dyn Fn([f32; 3], [f32; 3]) -> bool,
-    ) -> Option<Arrival> {
-        self.direct_unobstructed(r, e, reach)
-            .filter(|_| clear(r.pos, e.pos))
-    }
-
-    /// [`ChannelParams::direct`] as if the line of sight were clear: the caller checks it
-    /// (only for an arrival that would win the window, since the check costs a ray).
-    pub fn direct_unobstructed(&self, r: &Receiver, e: &Emission, reach: Reach) -> Option<Arrival> {
+    pub fn direct(&self, r: &Receiver, e: &Emission, reach: Reach) -> Option<Arrival> {
         let (delay, level) = self.foreign_path(r, e, e.pos, e.axis, reach)?;
         (level >= self.threshold_db).then_some(Arrival {
             delay_us: delay,

@@ -139,31 +139,7 @@ impl Grid {
     /// Calls `f` with the items of column `x`, cells `y_lo..=y_hi`, in key order.
     #[inline]
     fn column(&self, x: i32, y_lo: i32, y_hi: i32, f: &mut impl FnMut(u32)) {
-        if !self.starts.is_empty() {
-            let (x0, y0) = self.origin;
-            let (nx, ny) = self.dims;
-            if x < x0 || x >= x0 + nx {
-                return;
-            }
-            let (lo, hi) = (y_lo.max(y0), y_hi.min(y0 + ny - 1));
-            if lo > hi {
-                return;
-            }
-            let base = ((x - x0) * ny) as usize;
-            let a = self.starts[base + (lo - y0) as usize] as usize;
-            let b = self.starts[base + (hi - y0) as usize + 1] as usize;
-            for (_, i) in &self.entries[a..b] {
-                f(*i);
-            }
-            return;
-        }
-        let lo = (x, y_lo);
-        let hi = (x, y_hi);
-        let start = self.entries.partition_point(|(k, _)| *k < lo);
-        for (k, i) in &self.entries[start..] {
-            if *k > hi {
-                break;
-            }
+        for (_, i) in &self.entries[self.column_range(x, y_lo, y_hi)] {
             f(*i);
         }
     }

@@ -480,7 +480,7 @@ impl SenseContext<'_> {
                 return;
             }
             // the line of sight (a ray) only for an arrival that would win
-            if let Some(a) = ch.direct_unobstructed(r, e, reach)
+            if let Some(a) = ch.direct(r, e, reach)
                 && a.beats(best)
                 && self.clear(vec3(r.pos), vec3(e.pos), c.index, target(e))
             {
