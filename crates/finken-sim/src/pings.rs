@@ -76,11 +76,6 @@ impl PingIndex {
         self.z_range
     }
 
-    /// Every emission, in the index's order.
-    pub fn iter(&self) -> impl Iterator<Item = &Emission> {
-        self.sorted.iter()
-    }
-
     /// Calls `f` with every emission in the cells that `region` touches (a superset of the
     /// emissions inside it), each once.
     pub fn for_each_in(&self, region: &Region, mut f: impl FnMut(&Emission)) {
