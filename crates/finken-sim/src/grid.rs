@@ -77,8 +77,7 @@ impl Grid {
     }
 
     fn key_of(cell: f32, p: [f32; 3]) -> (i32, i32) {
-        let k = |v: f32| (v / cell).floor().clamp(-1.0e9, 1.0e9) as i32;
-        (k(p[0]), k(p[1]))
+        (cell_index(p[0], cell), cell_index(p[1], cell))
     }
 
     /// Number of items.
@@ -152,7 +151,7 @@ impl Grid {
             return;
         }
         let c = self.cell;
-        let cell_of = |v: f32| (v / c).floor().clamp(-1.0e9, 1.0e9) as i32;
+        let cell_of = |v: f32| cell_index(v, c);
         let radius = if radius.is_finite() {
             radius.max(0.0)
         } else {
@@ -177,21 +176,51 @@ impl Grid {
 
     /// Calls `f` with every item in the cells that the segment from `a` to `b`, widened by
     /// `pad` on each side, touches (a superset of the items within `pad` of it), column by
-    /// column from `a`'s end towards `b`'s (so that a ray meets near items first); each item
-    /// once.
-    pub fn for_each_along(&self, a: [f32; 3], b: [f32; 3], pad: f32, mut f: impl FnMut(u32)) {
+    /// column from `a`'s end towards `b`'s and cell by cell in the segment's direction
+    /// within a column, so that a ray meets near items first; each item once.
+    ///
+    /// `f` returns how far along the segment (in metres from `a`) items are still wanted,
+    /// say the nearest hit so far; the walk stops at the first cell that the widened
+    /// segment enters beyond that. Every item within `pad` of the part of the segment up to
+    /// the distance `f` last returned is still visited (return infinity to visit them all).
+    pub fn for_each_along(
+        &self,
+        a: [f32; 3],
+        b: [f32; 3],
+        pad: f32,
+        mut f: impl FnMut(u32) -> f32,
+    ) {
         if self.entries.is_empty() || !(a.iter().chain(&b).all(|v| v.is_finite())) {
             return;
         }
         let c = self.cell;
-        let cell_of = |v: f32| (v / c).floor().clamp(-1.0e9, 1.0e9) as i32;
+        let cell_of = |v: f32| cell_index(v, c);
+        let pad = if pad.is_finite() { pad.max(0.0) } else { 1.0e9 };
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let length = (dx * dx + dy * dy + (b[2] - a[2]).powi(2)).sqrt();
+        // Where the segment enters the band lo..=hi of one coordinate, as a distance from
+        // `a`: a lower bound of where it enters any cell in that band (the walk stops
+        // there). Computed in f64, and 1 mm early, so rounding cannot stop it too soon.
+        let entry = |lo: f32, hi: f32, a: f32, d: f32| -> f32 {
+            let t = if d > 0.0 {
+                (lo as f64 - a as f64) / d as f64
+            } else if d < 0.0 {
+                (hi as f64 - a as f64) / d as f64
+            } else {
+                0.0
+            };
+            (t.clamp(0.0, 1.0) * length as f64) as f32 - 1.0e-3
+        };
+        let mut limit = f32::INFINITY;
         let (x_lo, x_hi) = (a[0].min(b[0]) - pad, a[0].max(b[0]) + pad);
-        let dx = b[0] - a[0];
         let (first, last) = (cell_of(x_lo), cell_of(x_hi));
         let columns = (last - first + 1).max(0);
         for k in 0..columns {
             let x = if dx < 0.0 { last - k } else { first + k };
             // the part of the segment over this column, widened by pad
+            if entry(x as f32 * c - pad, (x + 1) as f32 * c + pad, a[0], dx) > limit {
+                return; // the columns beyond begin farther still
+            }
             let (cx0, cx1) = ((x as f32 * c).max(x_lo), ((x + 1) as f32 * c).min(x_hi));
             let (y0, y1) = if dx.abs() < 1e-9 {
                 (a[1].min(b[1]), a[1].max(b[1]))
@@ -203,9 +232,32 @@ impl Grid {
                 let (p, q) = (at(cx0 - pad), at(cx1 + pad));
                 (p.min(q), p.max(q))
             };
-            self.column(x, cell_of(y0 - pad), cell_of(y1 + pad), &mut f);
+            let (r0, r1) = (cell_of(y0 - pad), cell_of(y1 + pad));
+            let rows = (r1 - r0 + 1).max(0);
+            for j in 0..rows {
+                let y = if dy < 0.0 { r1 - j } else { r0 + j };
+                let (ry0, ry1) = (y as f32 * c, (y + 1) as f32 * c);
+                if entry(ry0 - pad, ry1 + pad, a[1], dy) > limit {
+                    break; // the cells beyond in this column begin farther still
+                }
+                for (_, i) in &self.entries[self.column_range(x, y, y)] {
+                    limit = limit.min(f(*i));
+                }
+            }
         }
     }
+}
+
+/// The index of the cell of `cell` metres that holds the coordinate `v`: `floor(v / cell)`,
+/// clamped to +-1e9 (NaN gives 0). Without SSE4.1 `f32::floor` is a library call; this is
+/// the same number from two conversions.
+#[inline]
+pub fn cell_index(v: f32, cell: f32) -> i32 {
+    let t = (v / cell).clamp(-1.0e9, 1.0e9);
+    // |t| <= 1e9 < 2^31, and every f32 of magnitude >= 2^23 is an integer, so the
+    // truncation is exact where it matters and one below for negative non-integers
+    let i = t as i32;
+    i - ((i as f32) > t) as i32
 }
 
 #[cfg(test)]
@@ -257,7 +309,10 @@ mod tests {
         ];
         for (a, b) in segs {
             let mut seen = Vec::new();
-            g.for_each_along(a, b, 0.4, |i| seen.push(i));
+            g.for_each_along(a, b, 0.4, |i| {
+                seen.push(i);
+                f32::INFINITY
+            });
             let mut unique = seen.clone();
             unique.sort();
             unique.dedup();

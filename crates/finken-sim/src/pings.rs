@@ -83,7 +83,7 @@ impl PingIndex {
             return;
         }
         let c = self.grid.cell();
-        let cell_of = |v: f32| (v / c).floor().clamp(-1.0e9, 1.0e9) as i32;
+        let cell_of = |v: f32| crate::grid::cell_index(v, c);
         let [px, py] = region.centre;
         let radius = sanitize(region.radius) + MARGIN;
         let near = sanitize(region.near) + MARGIN;

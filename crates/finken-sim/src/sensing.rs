@@ -198,19 +198,19 @@ impl SenseContext<'_> {
         let mut best: Option<(f32, Vector, u32)> = None;
         self.copter_grid
             .for_each_along(origin.to_array(), end.to_array(), self.max_radius, |j| {
+                let limit = best.map_or(max, |b| b.0);
                 if skip.contains(&Some(j)) {
-                    return;
+                    return limit;
                 }
                 let pose = &self.poses[j as usize];
                 let oc = pose.translation - origin;
                 let along = oc.dot(dir);
-                let limit = best.map_or(max, |b| b.0);
                 if along - self.max_radius > limit {
-                    return; // beyond the nearest hit so far
+                    return limit; // beyond the nearest hit so far
                 }
                 let t = along.clamp(0.0, limit);
                 if (oc - dir * t).length_squared() > r2 {
-                    return; // the ray passes outside the bounding sphere
+                    return limit; // the ray passes outside the bounding sphere
                 }
                 // a copter is flat: a ray that misses the slab of its thickness misses it
                 let inv = pose.rotation.inverse();
@@ -218,12 +218,12 @@ impl SenseContext<'_> {
                 let h = self.half_heights[j as usize];
                 if d.z.abs() < 1e-9 {
                     if o.z.abs() > h {
-                        return;
+                        return limit;
                     }
                 } else {
                     let (t0, t1) = ((-h - o.z) / d.z, (h - o.z) / d.z);
                     if t0.max(t1) < 0.0 || t0.min(t1) > limit {
-                        return;
+                        return limit;
                     }
                 }
                 if let Some(hit) = self.shapes[j as usize].cast_ray_and_get_normal(
@@ -235,6 +235,8 @@ impl SenseContext<'_> {
                 {
                     best = Some((hit.time_of_impact, hit.normal, j));
                 }
+                // items farther along than the nearest hit cannot be nearer
+                best.map_or(max, |b| b.0)
             });
         best
     }
@@ -449,11 +451,13 @@ impl SenseContext<'_> {
         let speed = ch.speed_of_sound * 1.0e-6; // m/us
         let (blank, listen) = (finken_core::sonar::maxbotix::BLANK_US as f64, LISTEN_US);
         // a path of length L from `e` arrives at dt + L / c after the ping: it must lie in
-        // [blank, listen]; the horizontal distance h is at most L, and L at most
-        // sqrt(h^2 + dz^2) (with 1 cm to spare against rounding)
-        let in_time = |e: &Emission, h2: f32, dz: f32| {
+        // [blank, listen], and to matter no later than the earliest arrival found so far
+        // (`horizon`; arrivals are ranked by time first); the horizontal distance h is at
+        // most L, and L at most sqrt(h^2 + dz^2) (with 1 cm to spare against rounding)
+        let horizon = |best: Option<Arrival>| best.map_or(listen, |b| b.delay_us.min(listen));
+        let in_time = |e: &Emission, h2: f32, dz: f32, horizon: f64| {
             let dt = e.t_us - r.t_us;
-            let longest = ((listen - dt) * speed as f64) as f32 + 0.01;
+            let longest = ((horizon - dt) * speed as f64) as f32 + 0.01;
             let shortest = ((blank - dt) * speed as f64) as f32 - 0.01;
             longest >= 0.0
                 && h2 <= longest * longest
@@ -474,7 +478,7 @@ impl SenseContext<'_> {
                 return;
             }
             let (vx, vy) = (e.pos[0] - r.pos[0], e.pos[1] - r.pos[1]);
-            if !in_time(e, vx * vx + vy * vy, dz)
+            if !in_time(e, vx * vx + vy * vy, dz, horizon(best))
                 || ch.vertical_paths_silent(r, e, reach, ceiling_z)
             {
                 return;
@@ -507,7 +511,7 @@ impl SenseContext<'_> {
                         return;
                     }
                     let (vx, vy) = (e.pos[0] - image[0], e.pos[1] - image[1]);
-                    if !in_time(e, vx * vx + vy * vy, wall_dz) {
+                    if !in_time(e, vx * vx + vy * vy, wall_dz, horizon(best)) {
                         return;
                     }
                     if let Some(a) = ch.reflected(r, e, plane, reach) {
