@@ -137,7 +137,7 @@ fn simulate(
                 let p = sim.pose(i).translation;
                 rec.positions.extend([p.x as f64, p.y as f64, p.z as f64]);
                 rec.attitudes
-                    .extend(sim.copters[i].imu_output[0].map(|v| v as f64));
+                    .extend(sim.copters[i].imu_output()[0].map(|v| v as f64));
             }
         }
         for (i, c) in sim.copters.iter_mut().enumerate() {

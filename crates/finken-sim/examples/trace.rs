@@ -38,7 +38,7 @@ fn main() {
             next += every;
             let p = sim.pose(copter);
             let c = &sim.copters[copter];
-            let [r, pi, y] = c.imu_output[0];
+            let [r, pi, y] = c.imu_output()[0];
             let sp = c.onboard.setpoint();
             let f = c.onboard.filtered_readings().values;
             println!(

@@ -237,6 +237,7 @@ impl Log {
             });
             self.write(self.pose, t, &msg)?;
             let sp = c.onboard.setpoint();
+            let imu = c.imu_output();
             let msg = serde_json::json!({
                 "copter": c.spec.id, "t": t,
                 "sonar_raw": c.onboard.raw_readings().values,
@@ -245,7 +246,7 @@ impl Log {
                 "setpoint_roll": sp.roll, "setpoint_pitch": sp.pitch,
                 "collective": c.onboard.collective(),
                 "motors": c.commands,
-                "imu_attitude": c.imu_output[0], "imu_rates": c.imu_output[1], "imu_accel": c.imu_output[2],
+                "imu_attitude": imu[0], "imu_rates": imu[1], "imu_accel": imu[2],
             });
             self.write(self.state, t, &msg)?;
         }

@@ -717,19 +717,11 @@ impl SenseContext<'_> {
             z: -q.z,
         };
         let accel_world = (linvel - c.prev_linvel) / self.dt - Vector::new(0.0, 0.0, -GRAVITY);
-        let [euler, rates, accel] = c.imu.noisy(
-            [
-                attitude.to_euler(),
-                frd_from_flu(rates_flu.to_array()),
-                frd_from_flu((q.inverse() * accel_world).to_array()),
-            ],
-            [
-                crate::imu::ATTITUDE_NOISE,
-                crate::imu::RATE_NOISE,
-                crate::imu::ACCEL_NOISE,
-            ],
+        let (euler, rates) = c.imu.sample(
+            attitude.to_euler(),
+            frd_from_flu(rates_flu.to_array()),
+            frd_from_flu((q.inverse() * accel_world).to_array()),
         );
-        c.imu_output = [euler, rates, accel];
         let input = SensorInput {
             attitude: Quat::from_euler(euler[0], euler[1], euler[2]),
             rates,

@@ -172,9 +172,6 @@ pub struct Copter {
     pub(crate) last_pose: Pose,
     /// The scenario's seed, for the watching pilot's targets.
     pub(crate) pilot_seed: u64,
-    /// The IMU as telemetry reports it: attitude (roll, pitch, yaw; NED to FRD), body rates
-    /// (FRD, rad/s), specific force (FRD, m/s^2).
-    pub imu_output: [[f32; 3]; 3],
     pub(crate) noise: [Stream; 4],
     pub(crate) noise_k: [u64; 4],
     turn_rate: f32,
@@ -194,6 +191,13 @@ pub struct Copter {
 }
 
 impl Copter {
+    /// The IMU as telemetry reports it: attitude (roll, pitch, yaw; NED to FRD), body rates
+    /// (FRD, rad/s), specific force (FRD, m/s^2), from the latest step (zeros before the
+    /// first).
+    pub fn imu_output(&self) -> [[f32; 3]; 3] {
+        self.imu.output()
+    }
+
     /// Its IR unit's gain (1 +- the spread).
     pub fn ir_gain(&self) -> f32 {
         self.ir.gain()
@@ -474,7 +478,6 @@ impl Simulation {
                 last_pose: *world.bodies[body].position(),
                 afflictions: crate::fault::Afflictions::default(),
                 pilot_seed: s.seed,
-                imu_output: [[0.0; 3]; 3],
                 ka: spec.sonar.variant.ka(),
                 windows: Vec::new(),
                 new_emissions: Vec::new(),
@@ -1245,7 +1248,7 @@ fn sensor_model(c: &Copter) -> SensorModel {
     // Wall-Avoid's inputs: back - front and right - left of the filtered values, capped
     let [dx, dy] = finken_core::sonar_filter::capped_differences(&c.onboard.filtered_readings());
     let diff = |d: f32| (d * 100.0).round().clamp(-32_768.0, 32_767.0) as i16;
-    let [att, rates, accel] = c.imu_output;
+    let [att, rates, accel] = c.imu_output();
     SensorModel {
         sonars_cm: [
             cm(raw[Sonar::Front]),
