@@ -231,6 +231,14 @@ pub struct Simulation {
     max_radius: f32,
     static_boxes: Vec<([f32; 3], [f32; 3])>,
     copter_grid: Grid,
+    /// Every copter's pose and centre as the last hand-over saw them (they do not change
+    /// before the next step's sensing).
+    poses: Vec<Pose>,
+    centres: Vec<[f32; 3]>,
+    /// The copters rapier simulates or moves (in rapier or parked), ascending: the serial
+    /// stages visit only these, not all copters (at 10,000 copters each pass over all of
+    /// them is 10,000 cache misses).
+    rapier_list: Vec<u32>,
     per_thread: usize,
     profiling: bool,
     /// The channel's reaches, computed once (they solve for path lengths).
@@ -528,6 +536,9 @@ impl Simulation {
             max_radius,
             static_boxes,
             copter_grid: Grid::default(),
+            poses: Vec::new(),
+            centres: Vec::new(),
+            rapier_list: Vec::new(),
             per_thread: MIN_COPTERS_PER_THREAD,
             profiling: false,
             reach: resolved.scenario.channel.reach(),
@@ -633,17 +644,10 @@ impl Simulation {
         self.update_faults(now_us);
         // 1. Sensing and flight software (reads the world, writes each copter's own state).
         let t0 = std::time::Instant::now();
-        let centres: Vec<[f32; 3]> = self
-            .copters
-            .iter()
-            .map(|c| c.state.pose.translation.to_array())
-            .collect();
-        let poses: Vec<Pose> = self.copters.iter().map(|c| c.state.pose).collect();
-        for c in &mut self.copters {
-            c.last_pose = c.state.pose;
-        }
-        // the grid over the copters that the last hand-over built: the positions have not
-        // changed since
+        // the poses and the grid over the copters that the last hand-over took: the
+        // positions have not changed since
+        let centres = std::mem::take(&mut self.centres);
+        let poses = std::mem::take(&mut self.poses);
         let copter_grid = std::mem::take(&mut self.copter_grid);
         let ctx = SenseContext {
             world: &self.world,
@@ -669,13 +673,18 @@ impl Simulation {
             pool: &self.pool,
             per_thread: self.per_thread,
         };
-        split.for_each(&mut self.copters, |_, c| ctx.sense_and_control(c));
+        let emitted = split.map_mut(&mut self.copters, |_, c| {
+            c.last_pose = c.state.pose;
+            ctx.sense_and_control(c);
+            !c.new_emissions.is_empty()
+        });
         // New emissions join the log in copter order; those too old to arrive anywhere leave.
         let t1 = std::time::Instant::now();
         let mut changed = false;
-        for c in &mut self.copters {
-            changed |= !c.new_emissions.is_empty();
-            self.emissions.extend(c.new_emissions.drain(..));
+        for (i, _) in emitted.iter().enumerate().filter(|(_, e)| **e) {
+            changed = true;
+            self.emissions
+                .extend(self.copters[i].new_emissions.drain(..));
         }
         // The log is in firing order, give or take a step, so the stale ones are at its
         // front: taking them from there moves nothing (one left behind a fresher one stays a
@@ -695,15 +704,20 @@ impl Simulation {
         let dt = self.dt;
         let downwash = self.downwash_forces(&copter_grid, &centres);
         let gravity = self.world.gravity;
-        let any_in_rapier = self.copters.iter().any(|c| c.in_rapier);
+        let any_in_rapier = self
+            .rapier_list
+            .iter()
+            .any(|&i| self.copters[i as usize].in_rapier);
         // each copter's own forces and free flight, on any number of threads; rapier's
         // bodies are written afterwards, in copter order
-        split.for_each(&mut self.copters, |i, c| {
+        // (each copter also says whether its state went non-finite, checked while it is in
+        // the cache; those rapier moves are checked again after its step)
+        let mut non_finite = split.map_mut(&mut self.copters, |i, c| {
             c.rapier_wrench = None;
             if c.spec.mode == Mode::Parked || c.crash.is_some() {
                 // a wreck's rotors stopped with the crash; rapier lets it fall and, once it
                 // lies still, sleep
-                return;
+                return !c.state.is_finite();
             }
             let a = &c.airframe;
             c.motors.step(c.commands, a.motor_tau, dt);
@@ -728,8 +742,10 @@ impl Simulation {
             } else {
                 crate::flight::integrate(st, force, torque, a.mass, a.inertia(), gravity, dt);
             }
+            !st.is_finite()
         });
-        for c in &mut self.copters {
+        for &i in &self.rapier_list {
+            let c = &mut self.copters[i as usize];
             if c.spec.mode == Mode::Parked {
                 c.yaw += c.turn_rate * dt;
                 self.world.bodies[c.body]
@@ -746,14 +762,18 @@ impl Simulation {
         let t3 = std::time::Instant::now();
         if any_in_rapier {
             self.world.step();
-            for c in self.copters.iter_mut().filter(|c| c.in_rapier) {
-                c.state = BodyState::of(&self.world.bodies[c.body]);
+            for &i in &self.rapier_list {
+                let c = &mut self.copters[i as usize];
+                if c.in_rapier {
+                    c.state = BodyState::of(&self.world.bodies[c.body]);
+                    non_finite[i as usize] = !c.state.is_finite();
+                }
             }
         }
         let t4 = std::time::Instant::now();
         self.step += 1;
         // 4. Crashes, then who needs rapier next step.
-        self.detect_crashes();
+        self.detect_crashes(&non_finite);
         self.hand_over();
         // 5. Telemetry: what is due on each copter's clock goes onto the link.
         self.step_telemetry();
@@ -977,7 +997,7 @@ impl Simulation {
     /// Marks copters whose state went non-finite as failed. rapier quarantines such bodies
     /// itself (disables them, rolls back their pose, zeroes their velocity, so no contact
     /// carries the NaN to others) and reports them; finken records them, in copter order.
-    fn isolate_non_finite(&mut self) {
+    fn isolate_non_finite(&mut self, non_finite: &[bool]) {
         let time_s = self.time_s();
         let mut failed: Vec<usize> = self
             .world
@@ -993,21 +1013,19 @@ impl Simulation {
             .collect();
         // a free-flying copter whose state went non-finite: back to its last finite pose,
         // at rest (as rapier's quarantine does)
-        for (i, c) in self.copters.iter_mut().enumerate() {
-            if !c.state.is_finite() {
-                let pose = self.world.bodies[c.body].position();
-                c.state = BodyState {
-                    pose: if c.last_pose.translation.is_finite() && c.last_pose.rotation.is_finite()
-                    {
-                        c.last_pose
-                    } else {
-                        *pose
-                    },
-                    linvel: Vector::ZERO,
-                    angvel: Vector::ZERO,
-                };
-                failed.push(i);
-            }
+        for i in (0..non_finite.len()).filter(|&i| non_finite[i]) {
+            let c = &mut self.copters[i];
+            let pose = self.world.bodies[c.body].position();
+            c.state = BodyState {
+                pose: if c.last_pose.translation.is_finite() && c.last_pose.rotation.is_finite() {
+                    c.last_pose
+                } else {
+                    *pose
+                },
+                linvel: Vector::ZERO,
+                angvel: Vector::ZERO,
+            };
+            failed.push(i);
         }
         failed.sort_unstable();
         failed.dedup();
@@ -1035,68 +1053,42 @@ impl Simulation {
     /// copter's (plus [`RELEASE_MARGIN`] to leave). A copter entering rapier takes its state
     /// along.
     fn hand_over(&mut self) {
-        let centres: Vec<[f32; 3]> = self
-            .copters
-            .iter()
-            .map(|c| c.state.pose.translation.to_array())
-            .collect();
+        let (poses, speeds): (Vec<Pose>, Vec<f32>) = self
+            .split()
+            .map(self.copters.len(), |i| {
+                let s = &self.copters[i].state;
+                (s.pose, s.linvel.length())
+            })
+            .into_iter()
+            .unzip();
+        let centres: Vec<[f32; 3]> = poses.iter().map(|p| p.translation.to_array()).collect();
         self.copter_grid = Grid::build(COPTER_CELL, centres.iter().copied());
-        let grid = &self.copter_grid;
-        let speeds: Vec<f32> = self
-            .copters
-            .iter()
-            .map(|c| c.state.linvel.length())
-            .collect();
         let fastest = speeds.iter().copied().fold(0.0, f32::max);
         let dt = self.dt;
         let reach = 2.0 * self.max_radius
             + crate::flight::contact_margin(2.0 * fastest, dt)
             + RELEASE_MARGIN;
-        let wanted: Vec<bool> = self.split().map(self.copters.len(), |i| {
+        // whether rapier should simulate each copter, whether that changes, and whether it
+        // belongs on the list of copters rapier moves (read here, where each copter is in
+        // the cache, so that the serial pass below reads only this vector)
+        let wanted: Vec<(bool, bool, bool)> = self.split().map(self.copters.len(), |i| {
             let c = &self.copters[i];
-            if matches!(c.crash, Some(k) if k.cause == Surface::NonFinite) {
-                return false;
-            }
-            if c.crash.is_some() || c.spec.mode == Mode::Parked {
-                return true;
-            }
-            let hysteresis = if c.in_rapier { RELEASE_MARGIN } else { 0.0 };
-            let p = centres[i];
-            let r = self.radii[i] + crate::flight::contact_margin(speeds[i], dt) + hysteresis;
-            if self
-                .planes
-                .iter()
-                .any(|pl| crate::channel::plane_distance(pl, p) < r)
-            {
-                return true;
-            }
-            if self
-                .static_boxes
-                .iter()
-                .any(|(lo, hi)| (0..3).all(|k| p[k] > lo[k] - r && p[k] < hi[k] + r))
-            {
-                return true;
-            }
-            let mut near = false;
-            grid.for_each_near(p, reach, |j| {
-                let j = j as usize;
-                if j == i || near {
-                    return;
-                }
-                let q = centres[j];
-                let d2 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>();
-                let lim = self.radii[i]
-                    + self.radii[j]
-                    + crate::flight::contact_margin(speeds[i] + speeds[j], dt)
-                    + hysteresis;
-                near = d2 < lim * lim;
-            });
-            near
+            let want = self.wants_rapier(i, &centres, &speeds, reach);
+            (
+                want,
+                want != c.in_rapier,
+                want || c.spec.mode == Mode::Parked,
+            )
         });
-        for (c, want) in self.copters.iter_mut().zip(wanted) {
-            if want == c.in_rapier {
+        self.rapier_list.clear();
+        for (i, &(want, change, listed)) in wanted.iter().enumerate() {
+            if listed {
+                self.rapier_list.push(i as u32);
+            }
+            if !change {
                 continue;
             }
+            let c = &mut self.copters[i];
             let b = &mut self.world.bodies[c.body];
             if want {
                 c.state.write(b);
@@ -1106,6 +1098,53 @@ impl Simulation {
             }
             c.in_rapier = want;
         }
+        self.poses = poses;
+        self.centres = centres;
+    }
+
+    /// Whether rapier should simulate copter `i` next step (see [`Simulation::hand_over`]).
+    fn wants_rapier(&self, i: usize, centres: &[[f32; 3]], speeds: &[f32], reach: f32) -> bool {
+        let dt = self.dt;
+        let grid = &self.copter_grid;
+        let c = &self.copters[i];
+        if matches!(c.crash, Some(k) if k.cause == Surface::NonFinite) {
+            return false;
+        }
+        if c.crash.is_some() || c.spec.mode == Mode::Parked {
+            return true;
+        }
+        let hysteresis = if c.in_rapier { RELEASE_MARGIN } else { 0.0 };
+        let p = centres[i];
+        let r = self.radii[i] + crate::flight::contact_margin(speeds[i], dt) + hysteresis;
+        if self
+            .planes
+            .iter()
+            .any(|pl| crate::channel::plane_distance(pl, p) < r)
+        {
+            return true;
+        }
+        if self
+            .static_boxes
+            .iter()
+            .any(|(lo, hi)| (0..3).all(|k| p[k] > lo[k] - r && p[k] < hi[k] + r))
+        {
+            return true;
+        }
+        let mut near = false;
+        grid.for_each_near(p, reach, |j| {
+            let j = j as usize;
+            if j == i || near {
+                return;
+            }
+            let q = centres[j];
+            let d2 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>();
+            let lim = self.radii[i]
+                + self.radii[j]
+                + crate::flight::contact_margin(speeds[i] + speeds[j], dt)
+                + hysteresis;
+            near = d2 < lim * lim;
+        });
+        near
     }
 
     /// How many copters rapier simulates now.
@@ -1129,11 +1168,13 @@ impl Simulation {
         });
     }
 
-    fn detect_crashes(&mut self) {
-        self.isolate_non_finite();
+    fn detect_crashes(&mut self, non_finite: &[bool]) {
+        self.isolate_non_finite(non_finite);
         let crash_speed = self.resolved.scenario.crash_speed;
         let time_s = self.time_s();
-        for i in 0..self.copters.len() {
+        // only copters in rapier have contacts (the list holds all of them)
+        for k in 0..self.rapier_list.len() {
+            let i = self.rapier_list[k] as usize;
             let c = &self.copters[i];
             if c.crash.is_some() || c.spec.mode == Mode::Parked || !c.in_rapier {
                 continue;
@@ -1324,24 +1365,42 @@ impl Split<'_> {
             .then(|| n.div_ceil(threads * Self::TASKS_PER_THREAD).max(1))
     }
 
-    /// Calls `f(i, item)` for every item, in chunks over the pool's threads. Each call may
-    /// write only its own item, so the result is the same on any number of threads.
-    fn for_each<T: Send>(&self, items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
-        let Some(chunk) = self.chunk(items.len()) else {
-            items.iter_mut().enumerate().for_each(|(i, c)| f(i, c));
-            return;
+    /// Calls `f(i, item)` for every item, in chunks over the pool's threads, and collects
+    /// what the calls return, in item order. Each call may write only its own item, so the
+    /// result is the same on any number of threads.
+    fn map_mut<T: Send, R: Send>(
+        &self,
+        items: &mut [T],
+        f: impl Fn(usize, &mut T) -> R + Sync,
+    ) -> Vec<R> {
+        let n = items.len();
+        let Some(chunk) = self.chunk(n) else {
+            return items.iter_mut().enumerate().map(|(i, c)| f(i, c)).collect();
         };
-        let parts: Vec<std::sync::Mutex<&mut [T]>> =
-            items.chunks_mut(chunk).map(std::sync::Mutex::new).collect();
+        let parts: Vec<std::sync::Mutex<(&mut [T], Vec<R>)>> = items
+            .chunks_mut(chunk)
+            .map(|p| std::sync::Mutex::new((p, Vec::new())))
+            .collect();
         self.pool.run(parts.len(), &|k| {
             // each task locks only its own chunk: never contended
             let mut part = parts[k]
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner);
-            for (j, c) in part.iter_mut().enumerate() {
-                f(k * chunk + j, c);
-            }
+            let (items, out) = &mut *part;
+            *out = items
+                .iter_mut()
+                .enumerate()
+                .map(|(j, c)| f(k * chunk + j, c))
+                .collect();
         });
+        parts
+            .into_iter()
+            .flat_map(|m| {
+                m.into_inner()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .1
+            })
+            .collect()
     }
 
     /// `(0..n).map(f).collect()` over the pool's threads; the results in index order.
