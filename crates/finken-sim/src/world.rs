@@ -1405,25 +1405,8 @@ impl Split<'_> {
 
     /// `(0..n).map(f).collect()` over the pool's threads; the results in index order.
     fn map<R: Send>(&self, n: usize, f: impl Fn(usize) -> R + Sync) -> Vec<R> {
-        let Some(chunk) = self.chunk(n) else {
-            return (0..n).map(f).collect();
-        };
-        let parts: Vec<std::sync::Mutex<Vec<R>>> = (0..n.div_ceil(chunk))
-            .map(|_| std::sync::Mutex::new(Vec::new()))
-            .collect();
-        self.pool.run(parts.len(), &|k| {
-            let v: Vec<R> = (k * chunk..((k + 1) * chunk).min(n)).map(&f).collect();
-            *parts[k]
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner) = v;
-        });
-        parts
-            .into_iter()
-            .flat_map(|m| {
-                m.into_inner()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner)
-            })
-            .collect()
+        // items of no size: the vector allocates nothing
+        self.map_mut(&mut vec![(); n], |i, _| f(i))
     }
 }
 
