@@ -200,16 +200,13 @@ impl Grid {
         let length = (dx * dx + dy * dy + (b[2] - a[2]).powi(2)).sqrt();
         // Where the segment enters the band lo..=hi of one coordinate, as a distance from
         // `a`: a lower bound of where it enters any cell in that band (the walk stops
-        // there). Computed in f64, and 1 mm early, so rounding cannot stop it too soon.
-        let entry = |lo: f32, hi: f32, a: f32, d: f32| -> f32 {
-            let t = if d > 0.0 {
-                (lo as f64 - a as f64) / d as f64
-            } else if d < 0.0 {
-                (hi as f64 - a as f64) / d as f64
-            } else {
-                0.0
-            };
-            (t.clamp(0.0, 1.0) * length as f64) as f32 - 1.0e-3
+        // there). 1 mm early, far more than the rounding of these few operations; along a
+        // coordinate the segment hardly moves in, never (no stop from that coordinate).
+        let scale = |d: f32| if d.abs() > 1.0e-6 { length / d } else { 0.0 };
+        let (sx, sy) = (scale(dx), scale(dy));
+        let entry = |lo: f32, hi: f32, a: f32, s: f32| -> f32 {
+            let edge = if s > 0.0 { lo } else { hi };
+            ((edge - a) * s).clamp(0.0, length) - 1.0e-3
         };
         let mut limit = f32::INFINITY;
         let (x_lo, x_hi) = (a[0].min(b[0]) - pad, a[0].max(b[0]) + pad);
@@ -218,7 +215,7 @@ impl Grid {
         for k in 0..columns {
             let x = if dx < 0.0 { last - k } else { first + k };
             // the part of the segment over this column, widened by pad
-            if entry(x as f32 * c - pad, (x + 1) as f32 * c + pad, a[0], dx) > limit {
+            if entry(x as f32 * c - pad, (x + 1) as f32 * c + pad, a[0], sx) > limit {
                 return; // the columns beyond begin farther still
             }
             let (cx0, cx1) = ((x as f32 * c).max(x_lo), ((x + 1) as f32 * c).min(x_hi));
@@ -237,7 +234,7 @@ impl Grid {
             for j in 0..rows {
                 let y = if dy < 0.0 { r1 - j } else { r0 + j };
                 let (ry0, ry1) = (y as f32 * c, (y + 1) as f32 * c);
-                if entry(ry0 - pad, ry1 + pad, a[1], dy) > limit {
+                if entry(ry0 - pad, ry1 + pad, a[1], sy) > limit {
                     break; // the cells beyond in this column begin farther still
                 }
                 for (_, i) in &self.entries[self.column_range(x, y, y)] {
