@@ -23,7 +23,29 @@ const MARGIN: f32 = 0.01;
 pub struct PingIndex {
     grid: Grid,
     sorted: Vec<Emission>,
+    /// What the time test reads of each emission, in the same order, packed (a window
+    /// visits hundreds and keeps a few): x, y, and the firing time as a distance sound
+    /// travels, `(t - epoch) c`, m.
+    hot: Vec<[f32; 3]>,
+    epoch_us: f64,
+    speed: f64,
     z_range: (f32, f32),
+}
+
+/// When a listening window hears, for [`PingIndex::for_each_heard`]: the ping at `t_us`
+/// opens it, it hears arrivals from `blank_us` to `horizon_us` after that (the horizon may
+/// come closer as the search finds earlier arrivals), and a path's height difference is at
+/// most `dz`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hearing {
+    /// The window's ping, world time, us.
+    pub t_us: f64,
+    /// The earliest arrival it hears, us after the ping.
+    pub blank_us: f64,
+    /// The latest arrival still of interest, us after the ping.
+    pub horizon_us: f64,
+    /// The largest height difference of any path searched, m.
+    pub dz: f32,
 }
 
 /// A part of the floor plan to visit: the disc of `radius` around `centre`, cut to the
@@ -42,8 +64,14 @@ pub struct Region {
 }
 
 impl PingIndex {
-    /// The index of `emissions`, in cells of `cell` metres.
-    pub fn build<'a>(cell: f32, emissions: impl Iterator<Item = &'a Emission> + Clone) -> Self {
+    /// The index of `emissions`, in cells of `cell` metres, for sound at `speed` m/us
+    /// (times are kept relative to `epoch_us`, which should be near the emissions' times).
+    pub fn build<'a>(
+        cell: f32,
+        speed: f64,
+        epoch_us: f64,
+        emissions: impl Iterator<Item = &'a Emission> + Clone,
+    ) -> Self {
         let grid = Grid::build(cell, emissions.clone().map(|e| e.pos));
         let all: Vec<&Emission> = emissions.collect();
         let sorted: Vec<Emission> = (0..grid.len())
@@ -54,9 +82,16 @@ impl PingIndex {
             .fold((f32::INFINITY, f32::NEG_INFINITY), |r, e| {
                 (r.0.min(e.pos[2]), r.1.max(e.pos[2]))
             });
+        let hot = sorted
+            .iter()
+            .map(|e| [e.pos[0], e.pos[1], ((e.t_us - epoch_us) * speed) as f32])
+            .collect();
         PingIndex {
             grid,
             sorted,
+            hot,
+            epoch_us,
+            speed,
             z_range,
         }
     }
@@ -79,6 +114,52 @@ impl PingIndex {
     /// Calls `f` with every emission in the cells that `region` touches (a superset of the
     /// emissions inside it), each once.
     pub fn for_each_in(&self, region: &Region, mut f: impl FnMut(&Emission)) {
+        self.for_each_run(region, |run| self.sorted[run].iter().for_each(&mut f));
+    }
+
+    /// Calls `f` with every emission in the cells that `region` touches whose sound can
+    /// arrive in the window `when` (from its centre), each once; `f` returns the window's
+    /// horizon from then on. The time test is necessary, not sufficient: a path of length L
+    /// from a ping fired dt after the window's arrives at dt + L / c, which must lie between
+    /// the blanking time and the horizon; L is at least the horizontal distance h and at
+    /// most sqrt(h^2 + dz^2). It runs on packed copies of the positions and times, with
+    /// 1 cm to spare against their rounding.
+    pub fn for_each_heard(
+        &self,
+        region: &Region,
+        when: &Hearing,
+        mut f: impl FnMut(&Emission) -> f64,
+    ) {
+        let speed = self.speed;
+        let at = ((when.t_us - self.epoch_us) * speed) as f32;
+        // longest = (horizon - dt) c + 1 cm and shortest = (blank - dt) c - 1 cm, with
+        // dt c = u - at: each is a constant of the window minus the emission's u
+        let longest_of = |horizon_us: f64| (horizon_us * speed) as f32 + at + 0.01;
+        let mut longest_k = longest_of(when.horizon_us);
+        let shortest_k = (when.blank_us * speed) as f32 + at - 0.01;
+        let [cx, cy] = region.centre;
+        let dz2 = when.dz * when.dz;
+        self.for_each_run(region, |run| {
+            for k in run {
+                let [x, y, u] = self.hot[k];
+                let longest = longest_k - u;
+                let (vx, vy) = (x - cx, y - cy);
+                let h2 = vx * vx + vy * vy;
+                if longest < 0.0 || h2 > longest * longest {
+                    continue;
+                }
+                let shortest = shortest_k - u;
+                if shortest > 0.0 && h2 + dz2 < shortest * shortest {
+                    continue;
+                }
+                longest_k = longest_of(f(&self.sorted[k]));
+            }
+        });
+    }
+
+    /// Calls `f` with the ranges of positions in `sorted` of the cells that `region`
+    /// touches, each cell once.
+    fn for_each_run(&self, region: &Region, mut f: impl FnMut(core::ops::Range<usize>)) {
         if self.sorted.is_empty() {
             return;
         }
@@ -145,9 +226,7 @@ impl PingIndex {
                 }
             }
             for (a, b) in runs {
-                for e in &self.sorted[self.grid.column_range(x, a, b)] {
-                    f(e);
-                }
+                f(self.grid.column_range(x, a, b));
             }
         }
     }
@@ -188,7 +267,7 @@ mod tests {
             (state >> 40) as f32 / (1u64 << 24) as f32
         };
         for cell in [1.0f32, 2.0, 4.0] {
-            let idx = PingIndex::build(cell, es.iter());
+            let idx = PingIndex::build(cell, 343.0e-6, 0.0, es.iter());
             assert_eq!(idx.len(), es.len());
             let mut total = 0usize;
             for k in 0..400 {
@@ -246,9 +325,64 @@ mod tests {
     }
 
     #[test]
+    fn the_time_test_keeps_every_ping_that_can_arrive_in_the_window() {
+        // emissions fired over 110 ms; windows at random times, horizons and heights
+        let speed = 343.2e-6; // m/us
+        let mut es = emissions(3000, 11);
+        for (i, e) in es.iter_mut().enumerate() {
+            e.t_us = 1.0e6 + (i as f64 * 37.0) % 110_000.0;
+        }
+        let epoch = 1.0e6 + 110_000.0;
+        let idx = PingIndex::build(4.0, speed, epoch, es.iter());
+        let mut state = 5u64;
+        let mut rnd = || {
+            state = finken_core::rng::splitmix64(state);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut kept, mut all) = (0usize, 0usize);
+        for _ in 0..300 {
+            let region = Region {
+                centre: [(rnd() * 60.0) as f32, (rnd() * 60.0) as f32],
+                radius: 15.3,
+                cut: ([0.0, 0.0], 0.0),
+                near: 0.0,
+            };
+            let when = Hearing {
+                t_us: 1.0e6 + rnd() * 60_000.0,
+                blank_us: 1166.0,
+                horizon_us: 1166.0 + rnd() * 43_000.0,
+                dz: (rnd() * 3.0) as f32,
+            };
+            let mut seen = vec![false; es.len()];
+            idx.for_each_heard(&region, &when, |e| {
+                seen[e.copter as usize] = true;
+                when.horizon_us
+            });
+            idx.for_each_in(&region, |_| all += 1);
+            for (i, e) in es.iter().enumerate() {
+                let (vx, vy) = (
+                    (e.pos[0] - region.centre[0]) as f64,
+                    (e.pos[1] - region.centre[1]) as f64,
+                );
+                let h = (vx * vx + vy * vy).sqrt();
+                let longest = (h * h + (when.dz as f64).powi(2)).sqrt();
+                let dt = e.t_us - when.t_us;
+                // some path length in [h, longest] arrives in [blank, horizon]
+                let can = h <= 15.3
+                    && dt + h / speed <= when.horizon_us
+                    && dt + longest / speed >= when.blank_us;
+                assert!(!can || seen[i], "dropped {i}: h {h}, dt {dt}, {when:?}");
+                kept += seen[i] as usize;
+            }
+        }
+        // and it drops most of what the region holds
+        assert!(kept * 2 < all, "{kept} of {all}");
+    }
+
+    #[test]
     fn odd_regions_visit_nothing_or_everything_without_panicking() {
         let es = emissions(200, 3);
-        let idx = PingIndex::build(2.0, es.iter());
+        let idx = PingIndex::build(2.0, 343.0e-6, 0.0, es.iter());
         let mut n = 0;
         let nan = Region {
             centre: [f32::NAN, 1.0],

@@ -448,20 +448,15 @@ impl SenseContext<'_> {
         if let Some(h) = ceiling_z {
             dz = dz.max((2.0 * h - z_lo - rz).abs());
         }
-        let speed = ch.speed_of_sound * 1.0e-6; // m/us
         let (blank, listen) = (finken_core::sonar::maxbotix::BLANK_US as f64, LISTEN_US);
-        // a path of length L from `e` arrives at dt + L / c after the ping: it must lie in
-        // [blank, listen], and to matter no later than the earliest arrival found so far
-        // (`horizon`; arrivals are ranked by time first); the horizontal distance h is at
-        // most L, and L at most sqrt(h^2 + dz^2) (with 1 cm to spare against rounding)
+        // arrivals are ranked by time first: one later than the earliest found so far
+        // cannot win, so that is where the window's search ends
         let horizon = |best: Option<Arrival>| best.map_or(listen, |b| b.delay_us.min(listen));
-        let in_time = |e: &Emission, h2: f32, dz: f32, horizon: f64| {
-            let dt = e.t_us - r.t_us;
-            let longest = ((horizon - dt) * speed as f64) as f32 + 0.01;
-            let shortest = ((blank - dt) * speed as f64) as f32 - 0.01;
-            longest >= 0.0
-                && h2 <= longest * longest
-                && (shortest <= 0.0 || h2 + dz * dz >= shortest * shortest)
+        let hearing = |best: Option<Arrival>, dz: f32| crate::pings::Hearing {
+            t_us: r.t_us,
+            blank_us: blank,
+            horizon_us: horizon(best),
+            dz,
         };
         let region = |centre: [f32; 3], axis: [f32; 3], dz: f32| crate::pings::Region {
             centre: [centre[0], centre[1]],
@@ -473,31 +468,30 @@ impl SenseContext<'_> {
         };
         let target = |e: &Emission| Some(e.copter);
         let floor_or_ceiling = |p: &&Plane| matches!(p.surface, Surface::Floor | Surface::Ceiling);
-        self.pings.for_each_in(&region(r.pos, r.axis, dz), |e| {
-            if e.copter == r.copter && e.sonar == r.sonar {
-                return;
-            }
-            let (vx, vy) = (e.pos[0] - r.pos[0], e.pos[1] - r.pos[1]);
-            if !in_time(e, vx * vx + vy * vy, dz, horizon(best))
-                || ch.vertical_paths_silent(r, e, reach, ceiling_z)
-            {
-                return;
-            }
-            // the line of sight (a ray) only for an arrival that would win
-            if let Some(a) = ch.direct(r, e, reach)
-                && a.beats(best)
-                && self.clear(vec3(r.pos), vec3(e.pos), c.index, target(e))
-            {
-                best = Some(a);
-            }
-            if ch.reflections {
-                for plane in self.planes.iter().filter(floor_or_ceiling) {
-                    if let Some(a) = ch.reflected(r, e, plane, reach) {
-                        best = Arrival::earliest(best, a);
+        let direct_region = region(r.pos, r.axis, dz);
+        self.pings
+            .for_each_heard(&direct_region, &hearing(best, dz), |e| {
+                if e.copter == r.copter && e.sonar == r.sonar
+                    || ch.vertical_paths_silent(r, e, reach, ceiling_z)
+                {
+                    return horizon(best);
+                }
+                // the line of sight (a ray) only for an arrival that would win
+                if let Some(a) = ch.direct(r, e, reach)
+                    && a.beats(best)
+                    && self.clear(vec3(r.pos), vec3(e.pos), c.index, target(e))
+                {
+                    best = Some(a);
+                }
+                if ch.reflections {
+                    for plane in self.planes.iter().filter(floor_or_ceiling) {
+                        if let Some(a) = ch.reflected(r, e, plane, reach) {
+                            best = Arrival::earliest(best, a);
+                        }
                     }
                 }
-            }
-        });
+                horizon(best)
+            });
         if ch.reflections {
             for plane in self.planes.iter().filter(|p| !floor_or_ceiling(p)) {
                 let d = channel::plane_distance(plane, r.pos);
@@ -506,18 +500,16 @@ impl SenseContext<'_> {
                 }
                 let image = channel::reflect_point(r.pos, plane);
                 let axis = channel::reflect_dir(r.axis, plane);
-                self.pings.for_each_in(&region(image, axis, wall_dz), |e| {
-                    if e.copter == r.copter && e.sonar == r.sonar {
-                        return;
-                    }
-                    let (vx, vy) = (e.pos[0] - image[0], e.pos[1] - image[1]);
-                    if !in_time(e, vx * vx + vy * vy, wall_dz, horizon(best)) {
-                        return;
-                    }
-                    if let Some(a) = ch.reflected(r, e, plane, reach) {
-                        best = Arrival::earliest(best, a);
-                    }
-                });
+                let image_region = region(image, axis, wall_dz);
+                self.pings
+                    .for_each_heard(&image_region, &hearing(best, wall_dz), |e| {
+                        if !(e.copter == r.copter && e.sonar == r.sonar)
+                            && let Some(a) = ch.reflected(r, e, plane, reach)
+                        {
+                            best = Arrival::earliest(best, a);
+                        }
+                        horizon(best)
+                    });
             }
         }
         best.unwrap_or(NO_ECHO)

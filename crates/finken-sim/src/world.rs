@@ -696,7 +696,12 @@ impl Simulation {
         }
         // the grid holds indices into the log: rebuild it whenever the log changed
         if changed || self.pings.len() != self.emissions.len() {
-            self.pings = crate::pings::PingIndex::build(GRID_CELL, self.emissions.iter());
+            self.pings = crate::pings::PingIndex::build(
+                GRID_CELL,
+                self.resolved.scenario.channel.speed_of_sound as f64 * 1.0e-6,
+                now_us as f64,
+                self.emissions.iter(),
+            );
         }
         let t2 = std::time::Instant::now();
         // 2. Forces, and free flight integrated by finken; copters near a contact go to
