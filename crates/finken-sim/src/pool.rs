@@ -39,8 +39,12 @@ struct Shared {
     start: Condvar,
     /// Signals the end of a worker's part of a round to the caller.
     done: Condvar,
-    /// The next task number to hand out in this round.
-    next: AtomicUsize,
+    /// The tasks of a round are cut into one block per thread, `[b t, b (t + 1))` with
+    /// `b = ceil(tasks / threads)`; `next[t]` is the next task of block `t` to hand out.
+    /// Each thread runs its own block first and then helps with the others, so that
+    /// with even work a copter is handled by the same thread (and its data stays in that
+    /// core's cache) from stage to stage and step to step.
+    next: Vec<AtomicUsize>,
 }
 
 impl Shared {
@@ -49,19 +53,30 @@ impl Shared {
         self.state.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
-    /// Runs tasks of `job` until none are left; false if one panicked.
-    fn work(&self, job: Job, tasks: usize) -> bool {
+    /// The block size of a round of `tasks`.
+    fn block(&self, tasks: usize) -> usize {
+        tasks.div_ceil(self.next.len()).max(1)
+    }
+
+    /// Runs tasks of `job` until none are left, those of block `me` first; false if one
+    /// panicked.
+    fn work(&self, me: usize, job: Job, tasks: usize) -> bool {
         let mut ok = true;
-        loop {
-            let k = self.next.fetch_add(1, Ordering::Relaxed);
-            if k >= tasks {
-                return ok;
+        let (threads, block) = (self.next.len(), self.block(tasks));
+        for t in (0..threads).map(|i| (me + i) % threads) {
+            let end = (block * (t + 1)).min(tasks);
+            loop {
+                let k = self.next[t].fetch_add(1, Ordering::Relaxed);
+                if k >= end {
+                    break;
+                }
+                // SAFETY: `Pool::run` keeps the job alive until `busy` is back to zero,
+                // and this worker counts as busy until it returns from here.
+                let f = unsafe { &*job.0 };
+                ok &= std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(k))).is_ok();
             }
-            // SAFETY: `Pool::run` keeps the job alive until `busy` is back to zero, and
-            // this worker counts as busy until it returns from here.
-            let f = unsafe { &*job.0 };
-            ok &= std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(k))).is_ok();
         }
+        ok
     }
 }
 
@@ -82,6 +97,7 @@ impl Pool {
     /// system refuses a thread, the pool has fewer (results are the same, only slower).
     pub fn new(threads: usize) -> Pool {
         let shared = Arc::new(Shared {
+            next: (0..threads.max(1)).map(|_| AtomicUsize::new(0)).collect(),
             state: Mutex::new(State {
                 job: None,
                 round: 0,
@@ -91,14 +107,13 @@ impl Pool {
             }),
             start: Condvar::new(),
             done: Condvar::new(),
-            next: AtomicUsize::new(0),
         });
         let workers = (1..threads.max(1))
             .map_while(|i| {
                 let shared = Arc::clone(&shared);
                 std::thread::Builder::new()
                     .name(format!("finken-worker-{i}"))
-                    .spawn(move || worker(&shared))
+                    .spawn(move || worker(i, &shared))
                     .ok()
             })
             .collect();
@@ -126,7 +141,10 @@ impl Pool {
             )
         });
         let sh = &*self.shared;
-        sh.next.store(0, Ordering::Relaxed);
+        let block = sh.block(tasks);
+        for (t, next) in sh.next.iter().enumerate() {
+            next.store(block * t, Ordering::Relaxed);
+        }
         {
             let mut st = sh.lock();
             st.job = Some((job, tasks));
@@ -135,7 +153,7 @@ impl Pool {
             st.panicked = false;
         }
         sh.start.notify_all();
-        let ok = sh.work(job, tasks);
+        let ok = sh.work(0, job, tasks);
         let mut st = sh.lock();
         while st.busy > 0 {
             st = sh.done.wait(st).unwrap_or_else(PoisonError::into_inner);
@@ -149,7 +167,7 @@ impl Pool {
     }
 }
 
-fn worker(sh: &Shared) {
+fn worker(me: usize, sh: &Shared) {
     let mut seen = 0u64;
     loop {
         let (job, tasks) = {
@@ -167,7 +185,7 @@ fn worker(sh: &Shared) {
                 st = sh.start.wait(st).unwrap_or_else(PoisonError::into_inner);
             }
         };
-        let ok = sh.work(job, tasks);
+        let ok = sh.work(me, job, tasks);
         let mut st = sh.lock();
         st.panicked |= !ok;
         st.busy -= 1;
