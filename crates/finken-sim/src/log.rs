@@ -43,6 +43,73 @@ const SONAR_SCHEMA: &str = r#"{"type":"object","title":"finken.SonarReading","pr
 const TELEMETRY_SCHEMA: &str = r#"{"type":"object","title":"finken.FinkenSensorModel","description":"FINKEN_SENSOR_MODEL as the ground station received it over the 38400-baud link","properties":{"copter":{"type":"string"},"sent_t":{"type":"number","description":"world time the copter queued it, s"},"received_t":{"type":"number","description":"world time its last byte reached the ground station, s"},"sonars_cm":{"type":"array","items":{"type":"integer"},"description":"front, right, left, back (the message's order)"},"diff_cm":{"type":"array","items":{"type":"integer"},"description":"back - front, right - left (filtered, capped at 120 cm)"},"position":{"type":"array","items":{"type":"number"}},"attitude":{"type":"array","items":{"type":"number"},"description":"pitch, roll, yaw, rad"},"velocity":{"type":"array","items":{"type":"number"}},"rates":{"type":"array","items":{"type":"number"}},"accel":{"type":"array","items":{"type":"number"}}}}"#;
 const EVENT_SCHEMA: &str = r#"{"type":"object","title":"finken.Event","properties":{"copter":{"type":"string"},"t":{"type":"number"},"kind":{"type":"string"},"cause":{"type":"string"},"speed":{"type":"number"}}}"#;
 
+/// The high-volume messages as records, serialized straight to JSON (no `Value` tree, no
+/// allocation per field). Fields are in alphabetical order and numbers widened to f64, so
+/// the bytes are those `serde_json::json!` wrote for the same message (it sorts keys and
+/// widens f32).
+mod records {
+    use serde::Serialize;
+
+    /// Widens each element.
+    pub fn wide<const N: usize>(v: [f32; N]) -> [f64; N] {
+        v.map(f64::from)
+    }
+
+    /// A `finken.Pose` message.
+    #[derive(Serialize)]
+    pub struct Pose<'a> {
+        pub copter: &'a str,
+        pub crashed: bool,
+        pub orientation: [f64; 4],
+        pub position: [f64; 3],
+        pub t: f64,
+        pub velocity: [f64; 3],
+    }
+
+    /// A `finken.OnboardState` message.
+    #[derive(Serialize)]
+    pub struct State<'a> {
+        pub collective: f64,
+        pub copter: &'a str,
+        pub height_estimate: f64,
+        pub imu_accel: [f64; 3],
+        pub imu_attitude: [f64; 3],
+        pub imu_rates: [f64; 3],
+        pub motors: [f64; 4],
+        pub setpoint_pitch: f64,
+        pub setpoint_roll: f64,
+        pub sonar_filtered: [f64; 4],
+        pub sonar_raw: [f64; 4],
+        pub t: f64,
+    }
+
+    /// A `finken.SonarReading` message.
+    #[derive(Serialize)]
+    pub struct Sonar<'a> {
+        pub copter: &'a str,
+        pub emitter: Option<&'a str>,
+        pub metres: f64,
+        pub sonar: &'static str,
+        pub source: &'static str,
+        pub t: f64,
+    }
+
+    /// A `finken.FinkenSensorModel` message.
+    #[derive(Serialize)]
+    pub struct Telemetry<'a> {
+        pub accel: [f64; 3],
+        pub attitude: [f64; 3],
+        pub copter: &'a str,
+        pub diff_cm: [i16; 2],
+        pub position: [f64; 3],
+        pub rates: [f64; 3],
+        pub received_t: f64,
+        pub sent_t: f64,
+        pub sonars_cm: [u16; 4],
+        pub velocity: [f64; 3],
+    }
+}
+
 fn log_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Log {
         path: path.to_path_buf(),
@@ -176,11 +243,17 @@ impl Log {
             .map_err(|e| log_err(&self.path, e))
     }
 
-    fn write(&mut self, channel: u16, t_s: f64, value: &serde_json::Value) -> crate::Result<()> {
+    fn write(
+        &mut self,
+        channel: u16,
+        t_s: f64,
+        value: &impl serde::Serialize,
+    ) -> crate::Result<()> {
         let header = self.header(channel, t_s);
-        let bytes = serde_json::to_vec(value).map_err(|e| log_err(&self.path, e))?;
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, value).map_err(|e| log_err(&self.path, e))?;
         self.writer
-            .write_to_known_channel(&header, &bytes)
+            .write_to_known_channel(&header, &self.buf)
             .map_err(|e| log_err(&self.path, e))
     }
 
@@ -194,14 +267,18 @@ impl Log {
                 let emitter = match r.source {
                     crate::channel::Source::ForeignDirect { copter, .. }
                     | crate::channel::Source::ForeignReflection { copter, .. } => {
-                        ids.get(copter as usize).cloned()
+                        ids.get(copter as usize).map(String::as_str)
                     }
                     _ => None,
                 };
-                let msg = serde_json::json!({
-                    "copter": ids[i], "t": r.t_s, "sonar": r.sonar.name(), "metres": r.metres,
-                    "source": r.source.kind(), "emitter": emitter,
-                });
+                let msg = records::Sonar {
+                    copter: &ids[i],
+                    emitter,
+                    metres: r.metres.into(),
+                    sonar: r.sonar.name(),
+                    source: r.source.kind(),
+                    t: r.t_s,
+                };
                 self.write(self.sonar, r.t_s.max(0.0), &msg)?;
             }
         }
@@ -211,11 +288,18 @@ impl Log {
             .unwrap_or_default();
         for r in received {
             let Some(m) = r.content else { continue };
-            let msg = serde_json::json!({
-                "copter": ids[r.copter as usize], "sent_t": r.sent_s, "received_t": r.received_s,
-                "sonars_cm": m.sonars_cm, "diff_cm": m.diff_cm, "position": m.position,
-                "attitude": m.attitude, "velocity": m.velocity, "rates": m.rates, "accel": m.accel,
-            });
+            let msg = records::Telemetry {
+                accel: records::wide(m.accel),
+                attitude: records::wide(m.attitude),
+                copter: &ids[r.copter as usize],
+                diff_cm: m.diff_cm,
+                position: records::wide(m.position),
+                rates: records::wide(m.rates),
+                received_t: r.received_s,
+                sent_t: r.sent_s,
+                sonars_cm: m.sonars_cm,
+                velocity: records::wide(m.velocity),
+            };
             self.write(self.telemetry, r.received_s, &msg)?;
         }
         Ok(())
@@ -228,26 +312,31 @@ impl Log {
             let pose = sim.pose(i);
             let (v, _) = sim.velocity(i);
             let r = pose.rotation;
-            let msg = serde_json::json!({
-                "copter": c.spec.id, "t": t,
-                "position": pose.translation.to_array(),
-                "orientation": [r.x, r.y, r.z, r.w],
-                "velocity": v.to_array(),
-                "crashed": c.crash.is_some(),
-            });
+            let msg = records::Pose {
+                copter: &c.spec.id,
+                crashed: c.crash.is_some(),
+                orientation: records::wide([r.x, r.y, r.z, r.w]),
+                position: records::wide(pose.translation.to_array()),
+                t,
+                velocity: records::wide(v.to_array()),
+            };
             self.write(self.pose, t, &msg)?;
             let sp = c.onboard.setpoint();
             let imu = c.imu_output();
-            let msg = serde_json::json!({
-                "copter": c.spec.id, "t": t,
-                "sonar_raw": c.onboard.raw_readings().values,
-                "sonar_filtered": c.onboard.filtered_readings().values,
-                "height_estimate": c.onboard.height_estimate(),
-                "setpoint_roll": sp.roll, "setpoint_pitch": sp.pitch,
-                "collective": c.onboard.collective(),
-                "motors": c.commands,
-                "imu_attitude": imu[0], "imu_rates": imu[1], "imu_accel": imu[2],
-            });
+            let msg = records::State {
+                collective: c.onboard.collective().into(),
+                copter: &c.spec.id,
+                height_estimate: c.onboard.height_estimate().into(),
+                imu_accel: records::wide(imu[2]),
+                imu_attitude: records::wide(imu[0]),
+                imu_rates: records::wide(imu[1]),
+                motors: records::wide(c.commands),
+                setpoint_pitch: sp.pitch.into(),
+                setpoint_roll: sp.roll.into(),
+                sonar_filtered: records::wide(c.onboard.filtered_readings().values),
+                sonar_raw: records::wide(c.onboard.raw_readings().values),
+                t,
+            };
             self.write(self.state, t, &msg)?;
         }
         let tf = scene::frame_transforms(
