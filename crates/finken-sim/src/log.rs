@@ -131,6 +131,7 @@ impl Log {
             // zstd's fastest level: the default (3) took a fifth of a logged run's time;
             // level 1 writes the hall's 100-copter log about 10 % larger
             .compression_level(1)
+            .compression_threads(0)
             .chunk_size(Some(256 * 1024))
             .profile("finken");
         let mut writer = opts
