@@ -19,6 +19,7 @@ pub mod imu;
 pub mod ir;
 pub mod log;
 pub mod logread;
+pub mod logwriter;
 pub mod onboard;
 pub mod pings;
 pub mod pool;

@@ -21,7 +21,7 @@ const RAY_HZ: f64 = 10.0;
 /// An open log.
 pub struct Log {
     path: PathBuf,
-    writer: mcap::Writer<BufWriter<File>>,
+    writer: crate::logwriter::Background,
     pose: u16,
     state: u16,
     events: u16,
@@ -34,7 +34,6 @@ pub struct Log {
     events_written: usize,
     crashed_drawn: Vec<bool>,
     next_rays: u64,
-    buf: Vec<u8>,
 }
 
 const POSE_SCHEMA: &str = r#"{"type":"object","title":"finken.Pose","properties":{"copter":{"type":"string"},"t":{"type":"number"},"position":{"type":"array","items":{"type":"number"}},"orientation":{"type":"array","items":{"type":"number"},"description":"quaternion x, y, z, w, world from body (FLU)"},"velocity":{"type":"array","items":{"type":"number"}},"crashed":{"type":"boolean"}}}"#;
@@ -188,6 +187,7 @@ impl Log {
                 metadata: meta,
             })
             .map_err(|e| log_err(path, e))?;
+        let writer = crate::logwriter::Background::start(writer).map_err(|e| log_err(path, e))?;
         let mut log = Log {
             path: path.to_path_buf(),
             writer,
@@ -203,7 +203,6 @@ impl Log {
             events_written: 0,
             crashed_drawn: vec![false; sim.copters.len()],
             next_rays: 0,
-            buf: Vec::new(),
         };
         log.write_fg(scene_arena, 0.0, &scene::arena_update(&sim.resolved.arena))?;
         let copters = sim
@@ -236,11 +235,8 @@ impl Log {
 
     fn write_fg(&mut self, channel: u16, t_s: f64, msg: &impl Encode) -> crate::Result<()> {
         let header = self.header(channel, t_s);
-        self.buf.clear();
-        msg.encode(&mut self.buf)
-            .map_err(|e| log_err(&self.path, e))?;
         self.writer
-            .write_to_known_channel(&header, &self.buf)
+            .message(header, |buf| msg.encode(buf))
             .map_err(|e| log_err(&self.path, e))
     }
 
@@ -251,10 +247,8 @@ impl Log {
         value: &impl serde::Serialize,
     ) -> crate::Result<()> {
         let header = self.header(channel, t_s);
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, value).map_err(|e| log_err(&self.path, e))?;
         self.writer
-            .write_to_known_channel(&header, &self.buf)
+            .message(header, |buf| serde_json::to_writer(buf, value))
             .map_err(|e| log_err(&self.path, e))
     }
 
@@ -429,19 +423,16 @@ impl Log {
 
     /// Finishes the log (the run's summary as metadata `summary`, then MCAP's summary and
     /// index); call it, since dropping swallows errors.
-    pub fn finish(mut self, summary: Option<&crate::run::Summary>) -> crate::Result<()> {
-        if let Some(s) = summary {
-            let json = serde_json::to_string(s).map_err(|e| log_err(&self.path, e))?;
-            let mut meta = BTreeMap::new();
-            meta.insert("json".to_string(), json);
-            self.writer
-                .write_metadata(&mcap::records::Metadata {
-                    name: "summary".into(),
-                    metadata: meta,
-                })
-                .map_err(|e| log_err(&self.path, e))?;
-        }
-        self.writer.finish().map_err(|e| log_err(&self.path, e))?;
-        Ok(())
+    pub fn finish(self, summary: Option<&crate::run::Summary>) -> crate::Result<()> {
+        let meta = match summary {
+            Some(s) => {
+                let json = serde_json::to_string(s).map_err(|e| log_err(&self.path, e))?;
+                let mut meta = BTreeMap::new();
+                meta.insert("json".to_string(), json);
+                Some(("summary".to_string(), meta))
+            }
+            None => None,
+        };
+        self.writer.finish(meta).map_err(|e| log_err(&self.path, e))
     }
 }
