@@ -181,6 +181,15 @@ fn write_all(mut writer: McapWriter, jobs: Receiver<Job>) -> Result<(), String> 
 mod tests {
     use super::*;
 
+    /// A fresh directory for one test's file, and the file's path in it.
+    fn scratch(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+        let dir =
+            std::env::temp_dir().join(format!("finken-logwriter-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("{name}.mcap"));
+        (dir, path)
+    }
+
     fn writer(path: &std::path::Path) -> (McapWriter, u16) {
         let mut w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -214,9 +223,7 @@ mod tests {
 
     #[test]
     fn every_message_arrives_in_order_and_the_metadata_at_the_end() {
-        let dir = std::env::temp_dir().join(format!("finken-logwriter-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("a.mcap");
+        let (dir, path) = scratch("order");
         let (w, ch) = writer(&path);
         let mut bg = Background::start(w).unwrap();
         // enough to fill several batches
@@ -244,9 +251,7 @@ mod tests {
 
     #[test]
     fn a_log_dropped_unfinished_is_still_readable() {
-        let dir = std::env::temp_dir().join(format!("finken-logwriter-d-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("b.mcap");
+        let (dir, path) = scratch("dropped");
         let (w, ch) = writer(&path);
         let mut bg = Background::start(w).unwrap();
         for k in 0..100u32 {
