@@ -20,14 +20,22 @@ pub const ATTITUDE_NOISE: f32 = 0.1 * core::f32::consts::PI / 180.0;
 /// Box-Muller pairs drawn per sample: nine normal numbers (the tenth is unused).
 const PAIRS: u64 = 5;
 
+/// One sample as the IMU keeps it: the noisy attitude and rates, the noise-free
+/// acceleration, and the counter of the sample's first draw.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    attitude: [f32; 3],
+    rates: [f32; 3],
+    accel: [f32; 3],
+    k: u64,
+}
+
 /// The noise source of one copter's IMU, and its latest sample.
 #[derive(Debug, Clone, Copy)]
 pub struct Imu {
     stream: Stream,
     k: u64,
-    /// The latest sample: noisy attitude and rates, the noise-free acceleration, and the
-    /// counter of its first draw.
-    last: Option<([f32; 3], [f32; 3], [f32; 3], u64)>,
+    last: Option<Sample>,
 }
 
 impl Imu {
@@ -58,7 +66,12 @@ impl Imu {
         };
         let attitude = noisy(attitude, [a, b, c], ATTITUDE_NOISE);
         let rates = noisy(rates, [d, e, f], RATE_NOISE);
-        self.last = Some((attitude, rates, accel, self.k));
+        self.last = Some(Sample {
+            attitude,
+            rates,
+            accel,
+            k: self.k,
+        });
         self.k += PAIRS;
         (attitude, rates)
     }
@@ -67,7 +80,13 @@ impl Imu {
     /// specific force, each with its noise (the acceleration's from normal numbers 6-8 of
     /// the sample's draws); zeros before the first sample.
     pub fn output(&self) -> [[f32; 3]; 3] {
-        let Some((attitude, rates, accel, k)) = self.last else {
+        let Some(Sample {
+            attitude,
+            rates,
+            accel,
+            k,
+        }) = self.last
+        else {
             return [[0.0; 3]; 3];
         };
         let [g, h] = self.stream.normal_pair_f32(k + 3);
