@@ -204,6 +204,49 @@ impl Copter {
     }
 }
 
+/// What the hand-over needs of a copter, taken where the copter is in the cache anyway (at
+/// the end of its forces stage, after rapier's step, after a crash), so that the hand-over
+/// reads compact vectors instead of every copter again.
+#[derive(Debug, Clone, Copy)]
+struct Brief {
+    pose: Pose,
+    speed: f32,
+    non_finite: bool,
+    in_rapier: bool,
+    parked: bool,
+    status: Status,
+}
+
+/// A copter's standing for the hand-over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Status {
+    Flying,
+    /// Crashed on something: rapier lets it fall and lie.
+    Wreck,
+    /// Taken out for a non-finite state: out of rapier for good.
+    TakenOut,
+    Parked,
+}
+
+impl Brief {
+    fn of(c: &Copter) -> Brief {
+        let status = match c.crash {
+            Some(k) if k.cause == Surface::NonFinite => Status::TakenOut,
+            Some(_) => Status::Wreck,
+            None if c.spec.mode == Mode::Parked => Status::Parked,
+            None => Status::Flying,
+        };
+        Brief {
+            pose: c.state.pose,
+            speed: c.state.linvel.length(),
+            non_finite: !c.state.is_finite(),
+            in_rapier: c.in_rapier,
+            parked: c.spec.mode == Mode::Parked,
+            status,
+        }
+    }
+}
+
 /// A running simulation.
 pub struct Simulation {
     /// The scenario and its arena.
@@ -561,7 +604,8 @@ impl Simulation {
             cones: sonar::cone_directions(sonar::VREP_HALF_ANGLE),
             pool: Pool::new(1),
         };
-        sim.hand_over();
+        let briefs = sim.copters.iter().map(Brief::of).collect();
+        sim.hand_over(briefs);
         Ok(sim)
     }
 
@@ -715,14 +759,14 @@ impl Simulation {
             .any(|&i| self.copters[i as usize].in_rapier);
         // each copter's own forces and free flight, on any number of threads; rapier's
         // bodies are written afterwards, in copter order
-        // (each copter also says whether its state went non-finite, checked while it is in
-        // the cache; those rapier moves are checked again after its step)
-        let mut non_finite = split.map_mut(&mut self.copters, |i, c| {
+        // (each copter also gives what the hand-over needs of it, taken while it is in the
+        // cache; those rapier moves give it again after its step)
+        let mut briefs = split.map_mut(&mut self.copters, |i, c| {
             c.rapier_wrench = None;
             if c.spec.mode == Mode::Parked || c.crash.is_some() {
                 // a wreck's rotors stopped with the crash; rapier lets it fall and, once it
                 // lies still, sleep
-                return !c.state.is_finite();
+                return Brief::of(c);
             }
             let a = &c.airframe;
             c.motors.step(c.commands, a.motor_tau, dt);
@@ -747,7 +791,7 @@ impl Simulation {
             } else {
                 crate::flight::integrate(st, force, torque, a.mass, a.inertia(), gravity, dt);
             }
-            !st.is_finite()
+            Brief::of(c)
         });
         for &i in &self.rapier_list {
             let c = &mut self.copters[i as usize];
@@ -771,15 +815,15 @@ impl Simulation {
                 let c = &mut self.copters[i as usize];
                 if c.in_rapier {
                     c.state = BodyState::of(&self.world.bodies[c.body]);
-                    non_finite[i as usize] = !c.state.is_finite();
+                    briefs[i as usize] = Brief::of(c);
                 }
             }
         }
         let t4 = std::time::Instant::now();
         self.step += 1;
         // 4. Crashes, then who needs rapier next step.
-        self.detect_crashes(&non_finite);
-        self.hand_over();
+        self.detect_crashes(&mut briefs);
+        self.hand_over(briefs);
         // 5. Telemetry: what is due on each copter's clock goes onto the link.
         self.step_telemetry();
         // 6. Tracking statistics at the tracking rate.
@@ -1002,7 +1046,7 @@ impl Simulation {
     /// Marks copters whose state went non-finite as failed. rapier quarantines such bodies
     /// itself (disables them, rolls back their pose, zeroes their velocity, so no contact
     /// carries the NaN to others) and reports them; finken records them, in copter order.
-    fn isolate_non_finite(&mut self, non_finite: &[bool]) {
+    fn isolate_non_finite(&mut self, briefs: &mut [Brief]) {
         let time_s = self.time_s();
         let mut failed: Vec<usize> = self
             .world
@@ -1018,7 +1062,7 @@ impl Simulation {
             .collect();
         // a free-flying copter whose state went non-finite: back to its last finite pose,
         // at rest (as rapier's quarantine does)
-        for i in (0..non_finite.len()).filter(|&i| non_finite[i]) {
+        for i in (0..briefs.len()).filter(|&i| briefs[i].non_finite) {
             let c = &mut self.copters[i];
             let pose = self.world.bodies[c.body].position();
             c.state = BodyState {
@@ -1034,8 +1078,9 @@ impl Simulation {
         }
         failed.sort_unstable();
         failed.dedup();
-        for i in failed {
-            if i >= self.copters.len() || self.copters[i].crash.is_some() {
+        failed.retain(|&i| i < self.copters.len());
+        for &i in &failed {
+            if self.copters[i].crash.is_some() {
                 continue;
             }
             let c = &mut self.copters[i];
@@ -1050,6 +1095,9 @@ impl Simulation {
                 },
             );
         }
+        for i in failed {
+            briefs[i] = Brief::of(&self.copters[i]);
+        }
     }
 
     /// Decides which copters rapier simulates next step: parked and crashed ones (not those
@@ -1057,15 +1105,9 @@ impl Simulation {
     /// [`crate::flight::contact_margin`] of a room plane, a box, an obstacle or another
     /// copter's (plus [`RELEASE_MARGIN`] to leave). A copter entering rapier takes its state
     /// along.
-    fn hand_over(&mut self) {
-        let (poses, speeds): (Vec<Pose>, Vec<f32>) = self
-            .split()
-            .map(self.copters.len(), |i| {
-                let s = &self.copters[i].state;
-                (s.pose, s.linvel.length())
-            })
-            .into_iter()
-            .unzip();
+    fn hand_over(&mut self, briefs: Vec<Brief>) {
+        let poses: Vec<Pose> = briefs.iter().map(|b| b.pose).collect();
+        let speeds: Vec<f32> = briefs.iter().map(|b| b.speed).collect();
         let centres: Vec<[f32; 3]> = poses.iter().map(|p| p.translation.to_array()).collect();
         self.copter_grid = Grid::build(COPTER_CELL, centres.iter().copied());
         let fastest = speeds.iter().copied().fold(0.0, f32::max);
@@ -1074,16 +1116,12 @@ impl Simulation {
             + crate::flight::contact_margin(2.0 * fastest, dt)
             + RELEASE_MARGIN;
         // whether rapier should simulate each copter, whether that changes, and whether it
-        // belongs on the list of copters rapier moves (read here, where each copter is in
-        // the cache, so that the serial pass below reads only this vector)
+        // belongs on the list of copters rapier moves (from the briefs: at 10,000 copters a
+        // look into each copter is a cache miss)
         let wanted: Vec<(bool, bool, bool)> = self.split().map(self.copters.len(), |i| {
-            let c = &self.copters[i];
-            let want = self.wants_rapier(i, &centres, &speeds, reach);
-            (
-                want,
-                want != c.in_rapier,
-                want || c.spec.mode == Mode::Parked,
-            )
+            let b = &briefs[i];
+            let want = self.wants_rapier(i, b, &centres, &speeds, reach);
+            (want, want != b.in_rapier, want || b.parked)
         });
         self.rapier_list.clear();
         for (i, &(want, change, listed)) in wanted.iter().enumerate() {
@@ -1108,17 +1146,22 @@ impl Simulation {
     }
 
     /// Whether rapier should simulate copter `i` next step (see [`Simulation::hand_over`]).
-    fn wants_rapier(&self, i: usize, centres: &[[f32; 3]], speeds: &[f32], reach: f32) -> bool {
+    fn wants_rapier(
+        &self,
+        i: usize,
+        b: &Brief,
+        centres: &[[f32; 3]],
+        speeds: &[f32],
+        reach: f32,
+    ) -> bool {
         let dt = self.dt;
         let grid = &self.copter_grid;
-        let c = &self.copters[i];
-        if matches!(c.crash, Some(k) if k.cause == Surface::NonFinite) {
-            return false;
+        match b.status {
+            Status::TakenOut => return false,
+            Status::Wreck | Status::Parked => return true,
+            Status::Flying => {}
         }
-        if c.crash.is_some() || c.spec.mode == Mode::Parked {
-            return true;
-        }
-        let hysteresis = if c.in_rapier { RELEASE_MARGIN } else { 0.0 };
+        let hysteresis = if b.in_rapier { RELEASE_MARGIN } else { 0.0 };
         let p = centres[i];
         let r = self.radii[i] + crate::flight::contact_margin(speeds[i], dt) + hysteresis;
         if self
@@ -1173,8 +1216,8 @@ impl Simulation {
         });
     }
 
-    fn detect_crashes(&mut self, non_finite: &[bool]) {
-        self.isolate_non_finite(non_finite);
+    fn detect_crashes(&mut self, briefs: &mut [Brief]) {
+        self.isolate_non_finite(briefs);
         let crash_speed = self.resolved.scenario.crash_speed;
         let time_s = self.time_s();
         // only copters in rapier have contacts (the list holds all of them)
@@ -1224,6 +1267,7 @@ impl Simulation {
                         speed,
                     },
                 );
+                briefs[i] = Brief::of(&self.copters[i]);
             }
         }
     }
