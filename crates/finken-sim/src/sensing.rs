@@ -126,7 +126,9 @@ impl Copter {
     /// at the copter's own rate.
     pub fn sonar_clock_us(&self, world_us: u64) -> u64 {
         let (ow, ol) = self.clock_origin;
-        ((world_us as f64 - ow) / self.clock_scale).floor() as u64 + ol
+        // the cast truncates: the floor for non-negative values, and 0 for negative ones
+        // and NaN, as floor-then-cast gives (without SSE4.1 `floor` is a library call)
+        ((world_us as f64 - ow) / self.clock_scale) as u64 + ol
     }
 
     /// World time of a time on the sonar schedule's clock, us (negative before the start).

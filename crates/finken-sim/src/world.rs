@@ -616,7 +616,8 @@ impl Simulation {
 
     /// Simulated time of step `k`, integer microseconds.
     fn time_us(&self, k: u64) -> u64 {
-        (k as f64 * 1.0e6 / self.resolved.scenario.physics_hz).floor() as u64
+        // (the cast truncates, the floor of this non-negative value)
+        (k as f64 * 1.0e6 / self.resolved.scenario.physics_hz) as u64
     }
 
     /// Physics steps taken.
