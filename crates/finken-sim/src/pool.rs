@@ -8,9 +8,10 @@
 //! Which thread runs which task varies from run to run; callers make each task write only
 //! its own data, so results do not depend on it.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 /// A job as the workers see it: its lifetime erased. [`Pool::run`] keeps the real one
 /// alive until every worker has let go of it.
@@ -45,6 +46,24 @@ struct Shared {
     /// with even work a copter is handled by the same thread (and its data stays in that
     /// core's cache) from stage to stage and step to step.
     next: Vec<AtomicUsize>,
+    /// Copies of `round` and `busy` that a thread may read without the lock, to wait a
+    /// little by looking before it sleeps on a condition variable (the lock and the
+    /// variables decide; these only delay the sleep).
+    posted: AtomicU64,
+    pending: AtomicUsize,
+}
+
+/// How long a thread looks for the next round, or for the workers to finish, before it
+/// sleeps. Waking a sleeping thread took ~10-20 us here, and a step at 1,000 copters has
+/// four parallel stages with short serial parts between them.
+const SPIN: Duration = Duration::from_micros(30);
+
+/// Looks at `busy` until it is false or [`SPIN`] has passed.
+fn spin_while(busy: impl Fn() -> bool) {
+    let start = Instant::now();
+    while busy() && start.elapsed() < SPIN {
+        std::hint::spin_loop();
+    }
 }
 
 impl Shared {
@@ -107,6 +126,8 @@ impl Pool {
             }),
             start: Condvar::new(),
             done: Condvar::new(),
+            posted: AtomicU64::new(0),
+            pending: AtomicUsize::new(0),
         });
         let workers = (1..threads.max(1))
             .map_while(|i| {
@@ -151,9 +172,12 @@ impl Pool {
             st.round += 1;
             st.busy = self.workers.len();
             st.panicked = false;
+            sh.pending.store(self.workers.len(), Ordering::Release);
+            sh.posted.store(st.round, Ordering::Release);
         }
         sh.start.notify_all();
         let ok = sh.work(0, job, tasks);
+        spin_while(|| sh.pending.load(Ordering::Acquire) > 0);
         let mut st = sh.lock();
         while st.busy > 0 {
             st = sh.done.wait(st).unwrap_or_else(PoisonError::into_inner);
@@ -170,6 +194,7 @@ impl Pool {
 fn worker(me: usize, sh: &Shared) {
     let mut seen = 0u64;
     loop {
+        spin_while(|| sh.posted.load(Ordering::Acquire) == seen);
         let (job, tasks) = {
             let mut st = sh.lock();
             loop {
@@ -189,6 +214,7 @@ fn worker(me: usize, sh: &Shared) {
         let mut st = sh.lock();
         st.panicked |= !ok;
         st.busy -= 1;
+        sh.pending.fetch_sub(1, Ordering::Release);
         if st.busy == 0 {
             sh.done.notify_all();
         }
