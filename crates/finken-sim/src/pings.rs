@@ -112,7 +112,9 @@ impl PingIndex {
     }
 
     /// Calls `f` with every emission in the cells that `region` touches (a superset of the
-    /// emissions inside it), each once.
+    /// emissions inside it), each once: the region walk of [`PingIndex::for_each_heard`]
+    /// without its time test, for the tests of the walk.
+    #[cfg(test)]
     pub fn for_each_in(&self, region: &Region, mut f: impl FnMut(&Emission)) {
         self.for_each_run(region, |run| self.sorted[run].iter().for_each(&mut f));
     }

@@ -217,7 +217,7 @@ struct Brief {
     status: Status,
 }
 
-/// A copter's standing for the hand-over.
+/// Whether a copter flies, for the hand-over.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Status {
     Flying,
@@ -225,7 +225,6 @@ enum Status {
     Wreck,
     /// Taken out for a non-finite state: out of rapier for good.
     TakenOut,
-    Parked,
 }
 
 impl Brief {
@@ -233,7 +232,6 @@ impl Brief {
         let status = match c.crash {
             Some(k) if k.cause == Surface::NonFinite => Status::TakenOut,
             Some(_) => Status::Wreck,
-            None if c.spec.mode == Mode::Parked => Status::Parked,
             None => Status::Flying,
         };
         Brief {
@@ -1159,7 +1157,8 @@ impl Simulation {
         let grid = &self.copter_grid;
         match b.status {
             Status::TakenOut => return false,
-            Status::Wreck | Status::Parked => return true,
+            Status::Wreck => return true,
+            Status::Flying if b.parked => return true,
             Status::Flying => {}
         }
         let hysteresis = if b.in_rapier { RELEASE_MARGIN } else { 0.0 };
